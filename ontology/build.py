@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import hashlib
 import re
 import sys
 import warnings
@@ -131,12 +132,41 @@ def serialize(graph: Graph) -> str:
         return graph.serialize(format="pretty-xml")
 
 
+def _fingerprint(graph: Graph) -> set[tuple] | None:
+    """The triples with every blank node named by a hash of what hangs below it.
+
+    Exact for tree-shaped blank nodes (each used as an object at most once), which is all
+    this ontology has; None when some blank node is shared, so the caller falls back.
+    """
+    uses: dict[BNode, int] = {}
+    for o in graph.objects():
+        if isinstance(o, BNode):
+            uses[o] = uses.get(o, 0) + 1
+    if any(n > 1 for n in uses.values()):
+        return None
+    names: dict[BNode, str] = {}
+
+    def name(node) -> str:
+        if not isinstance(node, BNode):
+            return node.n3()
+        if node not in names:
+            names[node] = ""  # a cycle through blank nodes gets a fixed name
+            inner = sorted(f"{p.n3()} {name(o)}" for p, o in graph.predicate_objects(node))
+            names[node] = "_:" + hashlib.sha1("\n".join(inner).encode()).hexdigest()
+        return names[node]
+
+    return {(name(s), p.n3(), name(o)) for s, p, o in graph}
+
+
 def is_current() -> bool:
     """Whether the committed mixing.owl holds exactly what the sources give."""
     if not TARGET.exists():
         return False
-    committed = Graph().parse(TARGET, format="xml")
-    return isomorphic(committed, build())
+    committed, built = Graph().parse(TARGET, format="xml"), build()
+    a, b = _fingerprint(committed), _fingerprint(built)
+    if a is None or b is None:
+        return isomorphic(committed, built)
+    return a == b
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -91,7 +91,7 @@ class NameResolver:
         if not ranked or ranked[0][2] < self.threshold:
             raise UnknownNameError(
                 f"No {self.category} is called {text!r}"
-                + (f"; did you mean {suggestions[0]['label']!r}?" if suggestions else "."),
+                + (f"; did you mean {suggestions[0]['label']!r}?" if suggestions and suggestions[0]["score"] >= 60 else "."),
                 field=self.category, input=text, suggestions=suggestions,
             )
         if len(ranked) > 1 and ranked[1][2] == ranked[0][2]:

@@ -1,0 +1,52 @@
+"""One place that turns every error under /api into the JSON error shape."""
+
+from __future__ import annotations
+
+import re
+
+from flask import Flask, jsonify, request
+from werkzeug.exceptions import HTTPException
+
+from ..errors import MixingError
+
+
+def _snake(name: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
+
+
+def _is_api() -> bool:
+    return request.path == "/api" or request.path.startswith("/api/")
+
+
+def register_error_handlers(app: Flask) -> None:
+    """JSON errors for /api; HTML pages keep Flask's own error pages."""
+
+    @app.errorhandler(MixingError)
+    def mixing_error(exc: MixingError):
+        if exc.status >= 500:
+            app.logger.error("%s: %s", exc.code, exc.message)
+        return jsonify(exc.to_dict()), exc.status
+
+    @app.errorhandler(HTTPException)
+    def http_error(exc: HTTPException):
+        if not _is_api():
+            return exc
+        code = _snake(exc.name)
+        message = exc.description or exc.name
+        if exc.code == 400 and "JSON" in (message or ""):
+            code = "invalid_json"
+        body = {"error": {"code": code, "message": message}}
+        if exc.code == 405 and getattr(exc, "valid_methods", None):
+            body["error"]["allowed"] = sorted(exc.valid_methods)
+        response = jsonify(body)
+        response.status_code = exc.code or 500
+        if exc.code == 405 and getattr(exc, "valid_methods", None):
+            response.headers["Allow"] = ", ".join(sorted(exc.valid_methods))
+        return response
+
+    @app.errorhandler(Exception)
+    def unexpected(exc: Exception):
+        app.logger.exception("unexpected error")
+        if not _is_api():
+            return "Internal Server Error", 500
+        return jsonify({"error": {"code": "internal_error", "message": "The server failed on this request; it has been logged."}}), 500

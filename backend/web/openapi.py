@@ -1,0 +1,244 @@
+"""The OpenAPI 3.1 document of the JSON API."""
+
+from __future__ import annotations
+
+from copy import deepcopy
+
+_NAME = {"type": "string", "minLength": 1, "maxLength": 200}
+_DIMS = {
+    "type": ["array", "null"],
+    "items": {"type": "number", "exclusiveMinimum": 0, "maximum": 10},
+    "minItems": 3,
+    "maxItems": 3,
+    "description": "x, y, z in metres; overrides the knowledge base's default.",
+}
+_MATCH = {
+    "type": "object",
+    "required": ["input", "iri", "label", "score"],
+    "properties": {
+        "input": {"type": ["string", "null"]},
+        "iri": {"type": ["string", "null"]},
+        "name": {"type": "string"},
+        "label": {"type": ["string", "null"]},
+        "matched": {"type": "string"},
+        "score": {"type": "number", "minimum": 0, "maximum": 100},
+    },
+}
+_OBJECT = {
+    "oneOf": [
+        {"type": "null"},
+        {
+            "type": "object",
+            "required": ["iri", "label", "dimensions", "dimensions_source"],
+            "properties": {
+                **_MATCH["properties"],
+                "dimensions": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
+                "dimensions_source": {"enum": ["knowledge base", "request", None]},
+            },
+        },
+    ]
+}
+_RADIUS = {
+    "oneOf": [
+        {"type": "null"},
+        {
+            "type": "object",
+            "required": ["upper", "lower"],
+            "properties": {"upper": {"type": "number"}, "lower": {"type": "number", "minimum": 0}},
+        },
+    ]
+}
+_ERROR = {
+    "type": "object",
+    "required": ["error"],
+    "properties": {
+        "error": {
+            "type": "object",
+            "required": ["code", "message"],
+            "properties": {
+                "code": {"type": "string", "pattern": "^[a-z][a-z0-9_]*$"},
+                "message": {"type": "string", "minLength": 1},
+                "field": {"type": "string"},
+                "input": {"type": "string"},
+                "suggestions": {
+                    "type": "array",
+                    "items": {
+                        "type": "object",
+                        "required": ["label", "iri", "score"],
+                        "properties": {"label": {"type": "string"}, "iri": {"type": "string"}, "score": {"type": "number"}},
+                    },
+                },
+                "signature": {"type": "array", "items": {"type": "string"}},
+                "supported": {"type": "array", "items": {"type": "array", "items": {"type": "string"}}},
+                "task": {"type": "string"},
+            },
+        }
+    },
+}
+_TERM = {
+    "type": "object",
+    "required": ["iri", "name", "label"],
+    "properties": {
+        "iri": {"type": "string"},
+        "name": {"type": "string"},
+        "label": {"type": "string"},
+        "synonyms": {"type": "array", "items": {"type": "string"}},
+        "verb_forms": {"type": "array", "items": {"type": "string"}},
+        "type": {"type": "string"},
+        "dimensions": {"type": ["array", "null"], "items": {"type": "number"}},
+    },
+}
+
+_DOCUMENT = {
+    "openapi": "3.1.0",
+    "info": {
+        "title": "Mixing knowledge base API",
+        "version": "1.0.0",
+        "description": "Which motion a kitchen robot should make to mix, with which parameters and action radii.",
+    },
+    "paths": {
+        "/api/infer": {
+            "post": {
+                "operationId": "infer",
+                "summary": "Infer the motions, parameters, action radii and task tree of a mixing task.",
+                "requestBody": {
+                    "required": True,
+                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/InferRequest"}}},
+                },
+                "responses": {
+                    "200": {
+                        "description": "The inferred plan.",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/InferResponse"}}},
+                    },
+                    "400": {"$ref": "#/components/responses/Error"},
+                    "415": {"$ref": "#/components/responses/Error"},
+                    "422": {"$ref": "#/components/responses/Error"},
+                    "503": {"$ref": "#/components/responses/Error"},
+                },
+            }
+        },
+        "/api/vocabulary": {
+            "get": {
+                "operationId": "vocabulary",
+                "summary": "The tasks, ingredients, tools, containers and motions the knowledge base knows.",
+                "responses": {
+                    "200": {
+                        "description": "The vocabulary.",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Vocabulary"}}},
+                    }
+                },
+            }
+        },
+        "/api/openapi.json": {
+            "get": {
+                "operationId": "openapi",
+                "summary": "This document.",
+                "responses": {"200": {"description": "The OpenAPI document.", "content": {"application/json": {"schema": {"type": "object"}}}}},
+            }
+        },
+    },
+    "components": {
+        "responses": {
+            "Error": {
+                "description": "A request the server cannot answer, with the reason.",
+                "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}},
+            }
+        },
+        "schemas": {
+            "InferRequest": {
+                "type": "object",
+                "required": ["task", "ingredients"],
+                "additionalProperties": False,
+                "properties": {
+                    "task": {**_NAME, "description": "A task or verb: stir, Stirred, mixing task, combine."},
+                    "ingredients": {"type": "array", "items": _NAME, "minItems": 1, "maxItems": 50},
+                    "tool": {"type": ["string", "null"], "minLength": 1, "maxLength": 200},
+                    "container": {"type": ["string", "null"], "minLength": 1, "maxLength": 200},
+                    "tool_dimensions": _DIMS,
+                    "container_dimensions": _DIMS,
+                    "reasoner": {"enum": ["fast", "hermit"], "default": "fast"},
+                },
+            },
+            "InferResponse": {
+                "type": "object",
+                "required": ["task", "ingredients", "tool", "container", "signature", "rule", "motions", "task_tree", "explanation", "warnings"],
+                "properties": {
+                    "task": _MATCH,
+                    "ingredients": {
+                        "type": "array",
+                        "items": {**_MATCH, "required": [*_MATCH["required"], "type"], "properties": {**_MATCH["properties"], "type": {"type": "string"}}},
+                    },
+                    "tool": _OBJECT,
+                    "container": _OBJECT,
+                    "signature": {"type": "array", "items": {"type": "string"}, "minItems": 1},
+                    "rule": {
+                        "type": "object",
+                        "required": ["iri", "name", "text"],
+                        "properties": {
+                            "iri": {"type": "string"}, "name": {"type": "string"}, "text": {"type": "string"},
+                            "source": {"type": "array", "items": {"type": "string"}}, "comment": {"type": "string"},
+                        },
+                    },
+                    "motion": {"type": "object", "required": ["iri", "name"], "properties": {"iri": {"type": "string"}, "name": {"type": "string"}, "label": {"type": "string"}}},
+                    "motions": {
+                        "type": "array",
+                        "minItems": 1,
+                        "items": {
+                            "type": "object",
+                            "required": ["iri", "name", "parameters", "action_radius", "feasible"],
+                            "properties": {
+                                "iri": {"type": "string"},
+                                "name": {"type": "string"},
+                                "label": {"type": "string"},
+                                "parameters": {"type": "object", "additionalProperties": {"type": "number"}},
+                                "action_radius": _RADIUS,
+                                "feasible": {"type": ["boolean", "null"]},
+                            },
+                        },
+                    },
+                    "feasible": {"type": "boolean"},
+                    "task_tree": {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "required": ["step", "action", "parameters"],
+                            "properties": {"step": {"type": "integer", "minimum": 1}, "action": {"type": "string"}, "parameters": {"type": "object"}},
+                        },
+                    },
+                    "explanation": {"type": "array", "items": {"type": "string"}},
+                    "warnings": {"type": "array", "items": {"type": "string"}},
+                    "reasoner": {"enum": ["fast", "hermit"]},
+                },
+            },
+            "Vocabulary": {
+                "type": "object",
+                "required": ["tasks", "ingredient_types", "ingredients", "tools", "containers", "motions"],
+                "properties": {
+                    "tasks": {"type": "array", "items": _TERM},
+                    "ingredient_types": {"type": "array", "items": _TERM},
+                    "ingredients": {"type": "array", "items": {**_TERM, "required": [*_TERM["required"], "type"]}},
+                    "tools": {"type": "array", "items": _TERM},
+                    "containers": {"type": "array", "items": _TERM},
+                    "motions": {
+                        "type": "array",
+                        "items": {
+                            "type": "object",
+                            "required": ["iri", "name", "label", "parameters"],
+                            "properties": {
+                                "iri": {"type": "string"}, "name": {"type": "string"}, "label": {"type": "string"},
+                                "parameters": {"type": "object", "additionalProperties": {"type": "number"}},
+                                "parts": {"type": "array", "items": {"type": "string"}},
+                            },
+                        },
+                    },
+                },
+            },
+            "Error": _ERROR,
+        },
+    },
+}
+
+
+def openapi_document() -> dict:
+    """A fresh copy of the OpenAPI document."""
+    return deepcopy(_DOCUMENT)
