@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 from flask import Flask
+from flask.cli import with_appcontext
 
 import backend
 from backend.errors import MixingError
@@ -73,6 +74,7 @@ def _format(result: dict) -> str:
 
 
 @click.command("infer")
+@with_appcontext
 @click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold.")
 @click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more.")
 @click.option("--tool", default=None, help="The tool, e.g. whisk.")

@@ -2,6 +2,7 @@
 
     MixingError                      base; carries an HTTP-style status, a snake_case code and fields
     ├── RequestError                 the request itself is malformed (400 invalid_request)
+    │   └── InvalidJSONError         the body is not JSON at all (400 invalid_json)
     ├── NameError_                   a name was not resolved (422)
     │   ├── UnknownNameError         nothing close enough (unknown_name, with suggestions)
     │   └── AmbiguousNameError       two things equally close (ambiguous_name, with suggestions)
@@ -21,6 +22,7 @@ from typing import Any
 __all__ = [
     "MixingError",
     "RequestError",
+    "InvalidJSONError",
     "NameError_",
     "UnknownNameError",
     "AmbiguousNameError",
@@ -52,6 +54,12 @@ class RequestError(MixingError):
 
     status = 400
     code = "invalid_request"
+
+
+class InvalidJSONError(RequestError):
+    """The body could not be decoded as JSON."""
+
+    code = "invalid_json"
 
 
 class NameError_(MixingError):

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
+
 from flask import Blueprint, current_app, jsonify, request
 
-from ..errors import RequestError
+from ..errors import InvalidJSONError, RequestError
 from ..knowledge import InferenceRequest
 from .openapi import openapi_document
 
@@ -16,9 +18,19 @@ def _engine():
 
 
 def _json_body():
-    if not request.get_data(cache=True):
+    raw = request.get_data(cache=True)
+    if not raw.strip():
         raise RequestError("The request body is empty; send a JSON object.")
-    return request.get_json(force=True)
+    try:
+        return json.loads(raw)
+    except UnicodeDecodeError as exc:
+        raise InvalidJSONError("The request body is not UTF-8 text.") from exc
+    except json.JSONDecodeError as exc:
+        raise InvalidJSONError(
+            f"The request body is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}."
+        ) from exc
+    except RecursionError as exc:
+        raise InvalidJSONError("The request body nests too deeply to be read.") from exc
 
 
 @bp.post("/infer")

@@ -1,0 +1,144 @@
+"""The JSON API's contract: shapes of api.md and the OpenAPI document, and clear 4xx errors."""
+
+from __future__ import annotations
+
+import pytest
+
+
+def test_openapi_describes_the_endpoints(client):
+    doc = client.get("/api/openapi.json").get_json()
+    assert doc["openapi"].startswith("3.1")
+    assert {"/api/infer", "/api/vocabulary", "/api/openapi.json"} <= set(doc["paths"])
+    from jsonschema import Draft202012Validator
+
+    for name, schema in doc["components"]["schemas"].items():
+        Draft202012Validator.check_schema(schema)
+
+
+def test_vocabulary_matches_its_schema(client, validate):
+    body = client.get("/api/vocabulary").get_json()
+    validate(body, "Vocabulary")
+    types = {i["label"]: i["type"] for i in body["ingredients"]}
+    assert types["cow milk"] == "LiquidIngredient"
+    assert types["onion"] == "SolidIngredient"
+    assert {t["name"] for t in body["tasks"]} == {"MixingTask", "StirringTask", "BeatingTask", "WhiskingTask", "FoldingTask"}
+    whisk = next(t for t in body["tools"] if t["name"] == "Whisk")
+    assert whisk["dimensions"] == [0.11, 0.08, 0.31]
+
+
+def test_the_api_md_example(client, validate):
+    body = client.post("/api/infer", json={
+        "task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot",
+        "tool_dimensions": [0.11, 0.08, 0.31], "container_dimensions": [0.31, 0.37, 0.11],
+    }).get_json()
+    validate(body, "InferResponse")
+    assert body["task"]["iri"] == "http://www.ease-crc.org/ont/mixing#StirringTask"
+    assert body["tool"]["iri"].endswith("#Whisk")
+    assert body["signature"] == ["LiquidIngredient", "PowderIngredient"]
+    assert body["motions"][0]["action_radius"] == {"upper": 0.0745, "lower": 0.0}
+
+
+BAD = [
+    ("not json", "invalid_json"),
+    ("[1, 2]", "invalid_request"),
+    ('"stir"', "invalid_request"),
+    ("{}", "invalid_request"),
+    ('{"task": "stir"}', "invalid_request"),
+    ('{"ingredients": ["milk"]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": []}', "invalid_request"),
+    ('{"task": "stir", "ingredients": "milk"}', "invalid_request"),
+    ('{"task": 5, "ingredients": ["milk"]}', "invalid_request"),
+    ('{"task": "", "ingredients": ["milk"]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": [null]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": [["milk"]]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool": 3}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [1, 2]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [0.1, -2, 0.3]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [0.1, true, 0.3]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "container_dimensions": "big"}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "reasoner": "pellet"}', "invalid_request"),
+    ('{"task": "stir", "ingredient": ["milk"]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "extra": 1}', "invalid_request"),
+    ('{"task": "' + "x" * 500 + '", "ingredients": ["milk"]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": [' + ",".join(['"milk"'] * 51) + "]}", "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [1e400, 1, 1]}', "invalid_request"),
+]
+
+
+@pytest.mark.parametrize("body, code", BAD, ids=[b[:40] for b, _ in BAD])
+def test_bad_requests_get_a_clear_400(client, validate, body, code):
+    response = client.post("/api/infer", data=body, content_type="application/json")
+    assert response.status_code == 400
+    payload = response.get_json()
+    validate(payload, "Error")
+    assert payload["error"]["code"] == code
+    assert payload["error"]["message"].endswith(".") or payload["error"]["message"]
+
+
+def test_an_empty_body_is_a_clear_400(client):
+    response = client.post("/api/infer")
+    assert response.status_code == 400
+    assert "empty" in response.get_json()["error"]["message"]
+
+
+def test_a_body_without_json_content_type_is_still_read(client):
+    response = client.post("/api/infer", data='{"task": "stir", "ingredients": ["milk"]}', content_type="text/plain")
+    assert response.status_code == 200
+
+
+@pytest.mark.parametrize(
+    "body, field",
+    [
+        ({"task": "dance", "ingredients": ["milk"]}, "task"),
+        ({"task": "stir", "ingredients": ["milk", "gravel"]}, "ingredient"),
+        ({"task": "stir", "ingredients": ["milk"], "tool": "hammer"}, "tool"),
+        ({"task": "stir", "ingredients": ["milk"], "container": "bucketful"}, "container"),
+    ],
+)
+def test_unknown_names_get_422_with_suggestions(client, validate, body, field):
+    response = client.post("/api/infer", json=body)
+    assert response.status_code == 422
+    payload = response.get_json()
+    validate(payload, "Error")
+    assert payload["error"]["code"] == "unknown_name"
+    assert payload["error"]["field"] == field
+    assert payload["error"]["suggestions"]
+
+
+def test_no_rule_names_signature_and_supported(client, validate):
+    response = client.post("/api/infer", json={"task": "whisk", "ingredients": ["bacon", "milk"]})
+    assert response.status_code == 422
+    err = response.get_json()["error"]
+    validate(response.get_json(), "Error")
+    assert err["code"] == "no_rule"
+    assert err["signature"] == ["LiquidIngredient", "SolidIngredient"]
+    assert ["LiquidIngredient"] in err["supported"]
+
+
+def test_unknown_api_path_is_json_404(client):
+    response = client.get("/api/nothing-here")
+    assert response.status_code == 404
+    assert response.get_json()["error"]["code"] == "not_found"
+
+
+def test_wrong_method_is_json_405(client):
+    response = client.get("/api/infer")
+    assert response.status_code == 405
+    assert response.get_json()["error"]["code"] == "method_not_allowed"
+    assert "POST" in response.headers["Allow"]
+
+
+def test_oversized_body_is_json_413(tmp_path):
+    from app import create_app
+
+    small = create_app({"TESTING": True, "MAX_CONTENT_LENGTH": 1000})
+    response = small.test_client().post("/api/infer", data="{" + " " * 5000 + "}", content_type="application/json")
+    assert response.status_code == 413
+    assert response.get_json()["error"]["code"] == "request_entity_too_large"
+
+
+def test_the_page_still_serves_html(client):
+    response = client.get("/")
+    assert response.status_code == 200
+    assert b"Mixing knowledge base" in response.data
+    assert b"whisk" in response.data
