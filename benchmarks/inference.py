@@ -123,7 +123,7 @@ def bench_baseline(engine, cases) -> tuple[list[float], int, list[str]]:
         t0 = time.perf_counter()
         reasoned = reasoner.classify(task, ingredients, rule=None)
         samples.append(time.perf_counter() - t0)
-        found = sorted({r.name for r in reasoned})
+        found = sorted({r.inferred.rsplit("#", 1)[-1] for r in reasoned})
         if len(found) > 1:
             conflicts += 1
             notes.append(f"{case['task']} {'+'.join(case['ingredients'])}: {', '.join(found)}")

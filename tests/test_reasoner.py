@@ -65,8 +65,8 @@ def test_all_rules_at_once_give_conflicting_motions(engine):
         [engine.kb.names["ingredient"].resolve(n).term.iri for n in ("milk", "butter")],
         rule=None,
     )
-    names = {r.name for r in reasoned}
-    assert {"CircularMotion", "WhirlstormMotion"} <= names
+    inferred = {r.inferred.rsplit("#", 1)[-1] for r in reasoned}
+    assert inferred == {"CircularMotion", "WhirlstormMotion", "WhirlstormThenHorizontal"}
 
 
 def test_without_java_the_reasoner_path_says_so_and_the_fast_path_works(client, monkeypatch):

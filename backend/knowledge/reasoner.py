@@ -31,6 +31,7 @@ class ReasonedMotion:
     iri: str
     name: str
     parameters: dict[str, float]
+    inferred: str  # the class HermiT inferred: this motion, or the sequence it is a part of
 
 
 class HermitReasoner:
@@ -95,7 +96,7 @@ class HermitReasoner:
         out: list[ReasonedMotion] = []
         for cls in sorted(specific, key=lambda c: c.iri):
             parts = self._parts(owlready2, cls, mixing)
-            out.extend(self._reasoned(owlready2, p, mixing) for p in (parts or [cls]))
+            out.extend(self._reasoned(owlready2, p, mixing, cls.iri) for p in (parts or [cls]))
         return out
 
     @staticmethod
@@ -120,7 +121,7 @@ class HermitReasoner:
         return []
 
     @staticmethod
-    def _reasoned(owlready2, cls, mixing) -> ReasonedMotion:
+    def _reasoned(owlready2, cls, mixing, inferred: str) -> ReasonedMotion:
         params: dict[str, float] = {}
         parameter = mixing.motion_parameters
         for sup in reversed(list(cls.mro())):
@@ -133,4 +134,4 @@ class HermitReasoner:
                         and parameter in getattr(r.property, "is_a", [])
                     ):
                         params[r.property.name] = float(r.value)
-        return ReasonedMotion(iri=cls.iri, name=cls.name, parameters=params)
+        return ReasonedMotion(iri=cls.iri, name=cls.name, parameters=params, inferred=inferred)
