@@ -15,7 +15,6 @@ from pathlib import Path
 
 from rdflib import BNode, Graph, Literal, Namespace, URIRef
 from rdflib.collection import Collection
-from rdflib.compare import isomorphic
 from rdflib.namespace import DCTERMS, OWL, RDF, RDFS
 
 HERE = Path(__file__).resolve().parent
@@ -125,48 +124,59 @@ def build() -> Graph:
     return graph
 
 
+def _stable(graph: Graph) -> Graph:
+    """The same graph with blank nodes named by where they hang and what they hold, triples added
+    in sorted order, so that the same sources always give the same file."""
+    out = Graph()
+    for prefix, ns in graph.namespaces():
+        out.bind(prefix, ns, override=True)
+    names: dict[BNode, BNode] = {}
+
+    def content(node, seen=()) -> str:
+        parts = []
+        for p, o in graph.predicate_objects(node):
+            inner = content(o, seen + (node,)) if isinstance(o, BNode) and o not in seen else o.n3()
+            parts.append(f"{p.n3()} [{inner}]")
+        return "\n".join(sorted(parts))
+
+    def name(node):
+        if not isinstance(node, BNode):
+            return node
+        if node not in names:
+            names[node] = None  # guards a cycle of blank nodes; this ontology's are trees
+            refs = sorted(f"{(name(s) or s).n3()} {p.n3()}" for s, p in graph.subject_predicates(node))
+            key = content(node) + "\n<-" + "\n".join(refs)
+            names[node] = BNode("b" + hashlib.sha1(key.encode()).hexdigest()[:16])
+        return names[node]
+
+    triples = [(name(s) or s, p, name(o) or o) for s, p, o in graph]
+    for s, p, o in sorted(triples, key=lambda t: tuple(x.n3() for x in t)):
+        out.add((s, p, o))
+    return out
+
+
 def serialize(graph: Graph) -> str:
+    graph = _stable(graph)
+    # rdflib's pretty-xml walks subjects and properties in hash order; give it sorted ones.
+    key = lambda node: node.n3()  # noqa: E731
+    graph.subjects = lambda *a, **k: iter(sorted(set(Graph.subjects(graph, *a, **k)), key=key))
+    graph.predicate_objects = lambda *a, **k: iter(
+        sorted(Graph.predicate_objects(graph, *a, **k), key=lambda po: (key(po[0]), key(po[1])))
+    )
     with warnings.catch_warnings():
         # rdflib warns about every rdf:List head it nests, though nothing is lost (is_current checks).
         warnings.simplefilter("ignore", UserWarning)
-        return graph.serialize(format="pretty-xml")
-
-
-def _fingerprint(graph: Graph) -> set[tuple] | None:
-    """The triples with every blank node named by a hash of what hangs below it.
-
-    Exact for tree-shaped blank nodes (each used as an object at most once), which is all
-    this ontology has; None when some blank node is shared, so the caller falls back.
-    """
-    uses: dict[BNode, int] = {}
-    for o in graph.objects():
-        if isinstance(o, BNode):
-            uses[o] = uses.get(o, 0) + 1
-    if any(n > 1 for n in uses.values()):
-        return None
-    names: dict[BNode, str] = {}
-
-    def name(node) -> str:
-        if not isinstance(node, BNode):
-            return node.n3()
-        if node not in names:
-            names[node] = ""  # a cycle through blank nodes gets a fixed name
-            inner = sorted(f"{p.n3()} {name(o)}" for p, o in graph.predicate_objects(node))
-            names[node] = "_:" + hashlib.sha1("\n".join(inner).encode()).hexdigest()
-        return names[node]
-
-    return {(name(s), p.n3(), name(o)) for s, p, o in graph}
+        text = graph.serialize(format="pretty-xml")
+    head, sep, body = text.partition("\n>\n")
+    first, *declarations = head.split("\n")
+    return "\n".join([first, *sorted(declarations, key=lambda d: (not d.strip().startswith("<"), d))]) + sep + body
 
 
 def is_current() -> bool:
     """Whether the committed mixing.owl holds exactly what the sources give."""
     if not TARGET.exists():
         return False
-    committed, built = Graph().parse(TARGET, format="xml"), build()
-    a, b = _fingerprint(committed), _fingerprint(built)
-    if a is None or b is None:
-        return isomorphic(committed, built)
-    return a == b
+    return TARGET.read_text(encoding="utf-8") == serialize(build())
 
 
 def main(argv: list[str] | None = None) -> int:

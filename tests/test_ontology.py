@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
+import subprocess
+import sys
 import shutil
 
 import pytest
@@ -41,6 +44,15 @@ def test_committed_file_is_what_the_sources_build(build):
 
 def test_build_check_command_reports_current(build, capsys):
     assert build.main(["--check"]) == 0
+
+
+@pytest.mark.parametrize("seed", ["1", "2"])
+def test_the_build_is_byte_for_byte_reproducible(seed):
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "ontology" / "build.py"), "--check"],
+        env={**os.environ, "PYTHONHASHSEED": seed}, capture_output=True, text=True, timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_changed_source_is_detected(build, monkeypatch, tmp_path):
