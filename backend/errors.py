@@ -10,7 +10,17 @@
     ├── NoRuleError                  no rule covers the task's ingredient types (422 no_rule, with supported)
     ├── ReasonerError                the OWL reasoner failed on a request (500 reasoner_failed)
     │   └── ReasonerUnavailableError no Java runtime for HermiT (503 reasoner_unavailable)
-    └── KnowledgeBaseError           the ontology file cannot serve as a knowledge base (500 knowledge_base_invalid)
+    ├── KnowledgeBaseError           the ontology file cannot serve as a knowledge base (500 knowledge_base_invalid)
+    └── OntologyError                an uploaded ontology or a question about one
+        ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
+        ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
+        ├── UnsafeInputError         entity bombs, external entities or DTDs (422 unsafe_input)
+        ├── UploadTooLargeError      over the configured size (413 too_large)
+        ├── OntologyNotFoundError    no ontology with that id (404 ontology_not_found)
+        ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
+        ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
+        ├── QueryRefusedError        updates, SERVICE, anything not read-only (400 query_refused)
+        └── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
 
 Every error turns into ``{"error": {"code", "message", ...fields}}`` through ``to_dict``.
 """
@@ -31,6 +41,16 @@ __all__ = [
     "ReasonerError",
     "ReasonerUnavailableError",
     "KnowledgeBaseError",
+    "OntologyError",
+    "UnsupportedFormatError",
+    "OntologyParseError",
+    "UnsafeInputError",
+    "UploadTooLargeError",
+    "OntologyNotFoundError",
+    "OntologyLockedError",
+    "QueryError",
+    "QueryRefusedError",
+    "QueryTimeoutError",
 ]
 
 
@@ -114,3 +134,73 @@ class KnowledgeBaseError(MixingError):
 
     status = 500
     code = "knowledge_base_invalid"
+
+
+class OntologyError(MixingError):
+    """Base of the errors about uploaded ontologies and queries on them."""
+
+    status = 400
+    code = "ontology_error"
+
+
+class UnsupportedFormatError(OntologyError):
+    """The file is in no syntax this tool reads."""
+
+    status = 415
+    code = "unsupported_format"
+
+
+class OntologyParseError(OntologyError):
+    """The file looks like a syntax this tool reads but does not parse; says which and where."""
+
+    status = 422
+    code = "parse_error"
+
+
+class UnsafeInputError(OntologyError):
+    """The file asks for something refused on purpose: entity expansion, external entities, DTDs."""
+
+    status = 422
+    code = "unsafe_input"
+
+
+class UploadTooLargeError(OntologyError):
+    """The upload is larger than the configured limit."""
+
+    status = 413
+    code = "too_large"
+
+
+class OntologyNotFoundError(OntologyError):
+    """No ontology has that id."""
+
+    status = 404
+    code = "ontology_not_found"
+
+
+class OntologyLockedError(OntologyError):
+    """The bundled ontology cannot be changed or deleted."""
+
+    status = 409
+    code = "ontology_locked"
+
+
+class QueryError(OntologyError):
+    """A SPARQL query that does not parse."""
+
+    status = 400
+    code = "invalid_query"
+
+
+class QueryRefusedError(OntologyError):
+    """A query that is not read-only (updates) or reaches outside (SERVICE)."""
+
+    status = 400
+    code = "query_refused"
+
+
+class QueryTimeoutError(OntologyError):
+    """A query that ran past its time limit and was stopped."""
+
+    status = 422
+    code = "query_timeout"

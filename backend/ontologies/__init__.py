@@ -1,0 +1,1 @@
+"""Any OWL ontology: loading in many syntaxes, safe storage, the compact graph, search, queries."""
