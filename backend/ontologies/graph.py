@@ -1,0 +1,661 @@
+"""The compact graph of an ontology: named classes as nodes, class expressions as AND/OR/NOT nodes
+and labelled edges, never a blank node; in vis-network's shape, with a SPARQL pattern per edge."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Iterable
+
+import pyoxigraph as ox
+
+__all__ = ["OntologyGraph", "build_graph", "Edge", "Node", "VIEWS"]
+
+RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+RDFS = "http://www.w3.org/2000/01/rdf-schema#"
+OWL = "http://www.w3.org/2002/07/owl#"
+XSD = "http://www.w3.org/2001/XMLSchema#"
+SKOS = "http://www.w3.org/2004/02/skos/core#"
+IAO_DEFINITION = "http://purl.obolibrary.org/obo/IAO_0000115"
+
+TYPE, FIRST, REST, NIL = RDF + "type", RDF + "first", RDF + "rest", RDF + "nil"
+SUBCLASS, LABEL, COMMENT = RDFS + "subClassOf", RDFS + "label", RDFS + "comment"
+EQUIVALENT = OWL + "equivalentClass"
+THING, NOTHING = OWL + "Thing", OWL + "Nothing"
+PREF_LABEL = SKOS + "prefLabel"
+CLASS_TYPES = {OWL + "Class", RDFS + "Class"}
+PROPERTY_TYPES = {
+    OWL + "ObjectProperty": "object property",
+    OWL + "DatatypeProperty": "data property",
+    OWL + "AnnotationProperty": "annotation property",
+    RDF + "Property": "property",
+}
+RESTRICTION_KINDS = {
+    OWL + "someValuesFrom": "some",
+    OWL + "allValuesFrom": "only",
+    OWL + "hasValue": "value",
+    OWL + "hasSelf": "Self",
+    OWL + "minCardinality": "min",
+    OWL + "maxCardinality": "max",
+    OWL + "cardinality": "exactly",
+    OWL + "minQualifiedCardinality": "min",
+    OWL + "maxQualifiedCardinality": "max",
+    OWL + "qualifiedCardinality": "exactly",
+}
+OPERATORS = {OWL + "intersectionOf": "AND", OWL + "unionOf": "OR", OWL + "complementOf": "NOT", OWL + "oneOf": "ONE OF"}
+OPERATOR_SPARQL = {"AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl:complementOf", "ONE OF": "owl:oneOf"}
+# Only these predicates of blank nodes matter for class expressions; the rest is skipped.
+EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
+                         *RESTRICTION_KINDS, *OPERATORS}
+VIEWS = ("classes", "individuals", "properties")
+
+PREFIXES = (
+    "PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>\n"
+    "PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n"
+    "PREFIX owl: <http://www.w3.org/2002/07/owl#>\n"
+)
+
+# Colour groups of the bundled mixing ontology, by the root its classes descend from.
+MIXING_IRI = "http://www.ease-crc.org/ont/mixing"
+_MIX = "http://www.ease-crc.org/ont/mixing#"
+_SOMA = "http://www.ease-crc.org/ont/SOMA.owl#"
+MIXING_GROUPS = [
+    (_MIX + "LiquidIngredient", "liquid", "Liquid ingredients"),
+    (_MIX + "SemiLiquidIngredient", "semiliquid", "Semi-liquid ingredients"),
+    (_MIX + "PowderIngredient", "powder", "Powder ingredients"),
+    (_MIX + "SolidIngredient", "solid", "Solid ingredients"),
+    (_MIX + "Ingredient", "ingredient", "Ingredient categories"),
+    ("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#Task", "task", "Tasks"),
+    (_SOMA + "Crockery", "container", "Containers"),
+    (_MIX + "KitchenTool", "tool", "Tools"),
+    (_SOMA + "Cutlery", "tool", "Tools"),
+    (_SOMA + "DesignedTool", "tool", "Tools"),
+    (_MIX + "Motion", "motion", "Motions"),
+]
+SPECIAL_GROUPS = {
+    "thing": "owl:Thing, the root",
+    "expression": "Class expressions (AND, OR, NOT, ONE OF)",
+    "value": "Values and datatypes in restrictions",
+    "individual": "Individuals",
+    "property": "Properties",
+    "other": "Other classes",
+}
+MAX_GENERIC_GROUPS = 12
+
+
+_OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
+
+
+def _hash(*parts: str) -> str:
+    return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
+
+
+def _local(iri: str) -> str:
+    for sep in ("#", "/", ":"):
+        if sep in iri.rstrip(sep):
+            tail = iri.rstrip(sep).rsplit(sep, 1)[-1]
+            if tail:
+                return tail
+    return iri
+
+
+def _iri(term: str) -> str:
+    return f"<{term}>"
+
+
+@dataclass
+class Node:
+    id: str
+    label: str
+    kind: str  # class, thing, expression, value, datatype, individual, property
+    group: str = "other"
+    iri: str | None = None
+    title: str | None = None
+    var: str | None = None  # the SPARQL term or variable standing for it
+    undeclared: bool = False
+
+    def to_vis(self) -> dict:
+        out = {"id": self.id, "label": self.label, "group": self.group, "kind": self.kind}
+        if self.iri:
+            out["iri"] = self.iri
+        if self.title:
+            out["title"] = self.title
+        if self.kind == "expression":
+            out["shape"] = "box" if self.label != "NOT" else "ellipse"
+        elif self.kind in ("value", "datatype"):
+            out["shape"] = "box"
+        return out
+
+
+@dataclass
+class Edge:
+    id: str
+    source: str
+    target: str
+    label: str
+    kind: str  # subClassOf, equivalentClass, restriction, operand, implicit, type, subPropertyOf
+    via: str | None = None
+    pattern: tuple[str, ...] = ()
+    expression: str | None = None  # the expression node this edge belongs to, for views
+
+    def to_vis(self) -> dict:
+        out = {"id": self.id, "from": self.source, "to": self.target, "label": self.label, "kind": self.kind}
+        if self.kind == "equivalentClass" or self.via == "equivalentClass":
+            out["dashes"] = True
+        if self.kind in ("subClassOf", "implicit", "equivalentClass"):
+            out["arrows"] = "to"
+        return out
+
+
+@dataclass
+class OntologyGraph:
+    """A compact graph and the indexes search and the query builder need."""
+
+    nodes: dict[str, Node] = field(default_factory=dict)
+    edges: list[Edge] = field(default_factory=list)
+    parents: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
+    children: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
+    out_edges: dict[str, list[int]] = field(default_factory=lambda: defaultdict(list))
+    groups: dict[str, dict] = field(default_factory=dict)
+    stats: dict[str, int] = field(default_factory=dict)
+    comments: dict[str, str] = field(default_factory=dict)
+    extra: dict[str, tuple[list[Node], list[Edge]]] = field(default_factory=dict)
+
+    def classes(self) -> list[Node]:
+        return [n for n in self.nodes.values() if n.kind == "class"]
+
+    def to_vis(self, *, views: Iterable[str] = ("classes",)) -> dict:
+        """The graph as vis-network data: nodes, edges, groups (for a legend) and stats."""
+        nodes = [n.to_vis() for n in self.nodes.values()]
+        edges = [e.to_vis() for e in self.edges]
+        for view in views:
+            if view in self.extra:
+                extra_nodes, extra_edges = self.extra[view]
+                nodes.extend(n.to_vis() for n in extra_nodes)
+                edges.extend(e.to_vis() for e in extra_edges)
+        return {"nodes": nodes, "edges": edges, "groups": self.groups, "stats": self.stats}
+
+
+class _Builder:
+    """One pass over the triples into indexes, then the compact graph."""
+
+    def __init__(self, triples: Iterable[ox.Triple]) -> None:
+        self.types: dict[str, set[str]] = defaultdict(set)
+        self.sub: list[tuple[str, object]] = []
+        self.eq: list[tuple[str, object]] = []
+        self.blank: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+        self.labels: dict[str, list[ox.Literal]] = defaultdict(list)
+        self.pref: dict[str, list[ox.Literal]] = defaultdict(list)
+        self.comments: dict[str, str] = {}
+        self.subprops: list[tuple[str, str]] = []
+        self.ontology_iris: list[str] = []
+        self.count = 0
+        self._index(triples)
+        self.g = OntologyGraph()
+        self.edge_ids: set[str] = set()
+
+    @staticmethod
+    def _key(term) -> object:
+        kind = type(term)
+        if kind is ox.NamedNode:
+            return term.value
+        if kind is ox.BlankNode:
+            return "_:" + term.value
+        return term  # a Literal (or a quoted triple), kept as is
+
+    def _index(self, triples) -> None:
+        key = self._key
+        named, blank, literal = ox.NamedNode, ox.BlankNode, ox.Literal
+        for t in triples:
+            self.count += 1
+            s_term, p, o_term = t.subject, t.predicate.value, t.object
+            if type(s_term) is blank:
+                if p in EXPRESSION_PREDICATES:
+                    self.blank["_:" + s_term.value][p].append(key(o_term))
+                continue
+            if type(s_term) is not named:
+                continue
+            s = s_term.value
+            if p == TYPE:
+                if type(o_term) is named:
+                    o = o_term.value
+                    self.types[s].add(o)
+                    if o == OWL + "Ontology":
+                        self.ontology_iris.append(s)
+            elif p == SUBCLASS:
+                self.sub.append((s, key(o_term)))
+            elif p == EQUIVALENT:
+                self.eq.append((s, key(o_term)))
+            elif p == LABEL and type(o_term) is literal:
+                self.labels[s].append(o_term)
+            elif p == PREF_LABEL and type(o_term) is literal:
+                self.pref[s].append(o_term)
+            elif (p == COMMENT or p == IAO_DEFINITION) and type(o_term) is literal:
+                if p == COMMENT or s not in self.comments:
+                    self.comments[s] = o_term.value
+            elif p == RDFS + "subPropertyOf" and type(o_term) is named:
+                self.subprops.append((s, o_term.value))
+
+    # ------------------------------------------------------------------ labels
+
+    def label(self, iri: str) -> str:
+        for pool in (self.labels.get(iri), self.pref.get(iri)):
+            if pool:
+                for lit in pool:
+                    if lit.language == "en" or (lit.language or "").startswith("en-"):
+                        return lit.value
+                for lit in pool:
+                    if not lit.language:
+                        return lit.value
+                return pool[0].value
+        return _local(iri)
+
+    def property_label(self, iri: str) -> str:
+        """A property's local name (hasMotion), or its label where the name is an opaque id (RO_0002162)."""
+        local = _local(iri)
+        return self.label(iri) if _OPAQUE.match(local) else local
+
+    def title(self, iri: str, label: str) -> str:
+        comment = self.comments.get(iri)
+        text = f"{label}\n{iri}"
+        if comment:
+            text += "\n" + (comment if len(comment) <= 400 else comment[:397] + "...")
+        return text
+
+    # ------------------------------------------------------------------ nodes
+
+    def class_node(self, iri: str, *, undeclared: bool = False) -> Node:
+        node = self.g.nodes.get(iri)
+        if node is None:
+            if iri == THING:
+                node = Node(THING, "Thing", "thing", "thing", THING, f"owl:Thing\n{THING}", _iri(THING))
+            else:
+                label = self.label(iri)
+                node = Node(iri, label, "class", "other", iri, self.title(iri, label), _iri(iri), undeclared)
+            self.g.nodes[iri] = node
+        return node
+
+    def value_node(self, owner: str, prop: str, value) -> Node:
+        if isinstance(value, ox.Literal):
+            nid = "v:" + _hash(owner, prop, str(value))
+            dt = value.datatype.value if value.datatype else None
+            title = f"{value.value}" + (f"\n{dt}" if dt else "") + (f"\n@{value.language}" if value.language else "")
+            node = Node(nid, value.value, "value", "value", None, title, str(value))
+        else:
+            nid = "v:" + _hash(owner, prop, str(value))
+            node = Node(nid, str(value), "value", "value", None, str(value), None)
+        self.g.nodes.setdefault(nid, node)
+        return self.g.nodes[nid]
+
+    def named_target(self, iri: str, *, data: bool) -> Node:
+        """A named filler: a class, a datatype (data restrictions) or an individual (hasValue)."""
+        if iri in self.g.nodes:
+            return self.g.nodes[iri]
+        if data or iri.startswith(XSD) or iri == RDFS + "Literal":
+            label = self.label(iri) if iri in self.labels else ("xsd:" + iri[len(XSD):] if iri.startswith(XSD) else _local(iri))
+            node = Node(iri, label, "datatype", "value", iri, iri, _iri(iri))
+            self.g.nodes[iri] = node
+            return node
+        return self.class_node(iri, undeclared=not (self.types.get(iri, set()) & CLASS_TYPES))
+
+    # ------------------------------------------------------------------ expressions
+
+    def render(self, term, seen: frozenset = frozenset()) -> str:
+        """A canonical Manchester-like text of an expression, for ids and titles."""
+        if not isinstance(term, str):
+            return str(term)
+        if not term.startswith("_:"):
+            return _local(term)
+        if term in seen:
+            return "(cycle)"
+        seen = seen | {term}
+        b = self.blank.get(term, {})
+        for pred, op in OPERATORS.items():
+            if pred in b:
+                if op == "NOT":
+                    return f"(not {self.render(b[pred][0], seen)})"
+                members = [self.render(m, seen) for m in self.list_items(b[pred][0])]
+                return "(" + f" {op.lower()} ".join(members) + ")" if op != "ONE OF" else "{" + ", ".join(members) + "}"
+        prop = b.get(OWL + "onProperty")
+        if prop:
+            for pred, word in RESTRICTION_KINDS.items():
+                if pred in b:
+                    filler = b.get(OWL + "onClass") or b.get(OWL + "onDataRange")
+                    value = self.render(b[pred][0], seen)
+                    if word in ("min", "max", "exactly"):
+                        return f"({self.render(prop[0], seen)} {word} {value}" + (f" {self.render(filler[0], seen)})" if filler else ")")
+                    if word == "Self":
+                        return f"({self.render(prop[0], seen)} Self)"
+                    return f"({self.render(prop[0], seen)} {word} {value})"
+        return "(anonymous)"
+
+    def list_items(self, head) -> list:
+        items, seen = [], set()
+        while isinstance(head, str) and head.startswith("_:") and head not in seen:
+            seen.add(head)
+            cell = self.blank.get(head, {})
+            if FIRST in cell:
+                items.append(cell[FIRST][0])
+            rest = cell.get(REST)
+            head = rest[0] if rest else NIL
+        return items
+
+    def attach(self, owner: Node, via: str, expr: str, depth: int = 0) -> None:
+        """Hang the expression expr under owner, reached by via (subClassOf, equivalentClass, operand)."""
+        if depth > 64:
+            return  # absurdly deep nesting: stop rather than recurse without end
+        b = self.blank.get(expr)
+        if not b:
+            return
+        for pred, op in OPERATORS.items():
+            if pred in b:
+                self.operator(owner, via, expr, op, b[pred][0], depth)
+                return
+        if OWL + "onProperty" in b:
+            self.restriction(owner, via, expr, depth)
+
+    def _membership(self, owner: Node, via: str, var: str) -> str:
+        """The SPARQL linking owner to the blank node var, by how it is reached."""
+        if via == "subClassOf":
+            return f"{owner.var} rdfs:subClassOf {var} ."
+        if via == "equivalentClass":
+            return f"{owner.var} owl:equivalentClass {var} ."
+        if via == "filler":
+            return ""  # the restriction edge that reached it already names it
+        return f"{owner.var} {OPERATOR_SPARQL[via]}/rdf:rest*/rdf:first {var} ." if via != "NOT" else f"{owner.var} owl:complementOf {var} ."
+
+    def operator(self, owner: Node, via: str, expr: str, op: str, members, depth: int) -> None:
+        canon = self.render(expr)
+        nid = "x:" + _hash(owner.id, via, canon)
+        var = "?x_" + nid[2:10]
+        label = op if op != "ONE OF" else canon
+        node = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
+        if nid in self.g.nodes:
+            return  # the same expression under the same owner twice: one node is enough
+        self.g.nodes[nid] = node
+        self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
+        link = self._membership(owner, via, var)
+        pattern = tuple(p for p in (link, f"{var} {OPERATOR_SPARQL[op]} [] .") if p)
+        self.edge(owner, node, via if via in ("subClassOf", "equivalentClass") else "", "operand" if via not in ("subClassOf", "equivalentClass") else via, via, pattern)
+        items = [members] if op == "NOT" else self.list_items(members)
+        for item in items:
+            if isinstance(item, str) and item.startswith("_:"):
+                self.attach(node, op, item, depth + 1)
+            elif isinstance(item, str):
+                target = self.class_node(item) if op != "ONE OF" else self.individual_node(item)
+                if op == "NOT":
+                    pat = (f"{var} owl:complementOf {target.var} .",)
+                else:
+                    pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
+                if op != "ONE OF":
+                    self.edge(node, target, "", "operand", op, pat)
+            else:
+                target = self.value_node(nid, op, item)
+                self.edge(node, target, "", "operand", op, (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",))
+
+    def individual_node(self, iri: str) -> Node:
+        node = self.g.nodes.get(iri)
+        if node is None:
+            label = self.label(iri)
+            node = Node(iri, label, "individual", "individual", iri, self.title(iri, label), _iri(iri))
+            self.g.nodes[iri] = node
+        return node
+
+    def restriction(self, owner: Node, via: str, expr: str, depth: int) -> None:
+        b = self.blank[expr]
+        prop = b[OWL + "onProperty"][0]
+        if not isinstance(prop, str):
+            return
+        if prop.startswith("_:"):
+            return  # an inverse-of property expression: rare; left out rather than half-shown
+        prop_label = self.property_label(prop)
+        # Reached as the filler of another restriction, this restriction is the owner's own node.
+        rvar = owner.var if via == "filler" else "?r_" + _hash(owner.id, via, self.render(expr))[:8]
+        link = self._membership(owner, via, rvar)
+        for pred, word in RESTRICTION_KINDS.items():
+            if pred not in b:
+                continue
+            value = b[pred][0]
+            on = (b.get(OWL + "onClass") or b.get(OWL + "onDataRange") or [None])[0]
+            data = self.types.get(prop, set()) & {OWL + "DatatypeProperty"} != set() or OWL + "onDataRange" in b
+            parts = [link, f"{rvar} owl:onProperty {_iri(prop)} ."]
+            if word in ("min", "max", "exactly"):
+                label = f"{prop_label} {word} {value.value if isinstance(value, ox.Literal) else value}"
+                parts.append(f"{rvar} {_qname(pred)} {value} ." if isinstance(value, ox.Literal) else "")
+                if on is None:
+                    target = self.named_target(RDFS + "Literal" if data else THING, data=data)
+                elif isinstance(on, str) and on.startswith("_:"):
+                    target = self.wrapped(owner, via, expr, on, depth)
+                    parts.append(f"{rvar} {'owl:onDataRange' if data else 'owl:onClass'} {target.var} .")
+                else:
+                    target = self.named_target(on, data=data) if isinstance(on, str) else self.value_node(owner.id, prop, on)
+                    parts.append(f"{rvar} {'owl:onDataRange' if OWL + 'onDataRange' in b else 'owl:onClass'} {target.var} .")
+            elif word == "Self":
+                label = f"{prop_label} Self"
+                target = owner
+                parts.append(f"{rvar} owl:hasSelf {value} ." if isinstance(value, ox.Literal) else "")
+            elif isinstance(value, str) and value.startswith("_:"):
+                label = f"{prop_label} {word}"
+                target = self.wrapped(owner, via, expr, value, depth)
+                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
+            elif isinstance(value, str):
+                label = f"{prop_label} {word}"
+                if word == "value":
+                    target = self.individual_node(value) if value not in self.g.nodes else self.g.nodes[value]
+                else:
+                    target = self.named_target(value, data=data)
+                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
+            else:
+                label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
+                target = self.value_node(owner.id + rvar, prop, value)
+                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
+            self.g.stats["restrictions"] = self.g.stats.get("restrictions", 0) + 1
+            self.edge(owner, target, label, "restriction", via, tuple(p for p in parts if p))
+            return
+
+    def wrapped(self, owner: Node, via: str, expr: str, filler: str, depth: int) -> Node:
+        """The node standing for a complex filler: its operator node, or an AND of one restriction."""
+        fb = self.blank.get(filler, {})
+        for pred, op in OPERATORS.items():
+            if pred in fb:
+                canon = self.render(filler)
+                nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
+                var = "?x_" + nid[2:10]
+                if nid not in self.g.nodes:
+                    self.g.nodes[nid] = Node(nid, op if op != "ONE OF" else canon, "expression", "expression", None, f"{op}\n{canon}", var)
+                    self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
+                    node = self.g.nodes[nid]
+                    items = [fb[pred][0]] if op == "NOT" else self.list_items(fb[pred][0])
+                    self.edges_for_members(node, op, items, depth)
+                return self.g.nodes[nid]
+        canon = self.render(filler)
+        nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
+        var = "?x_" + nid[2:10]
+        if nid not in self.g.nodes:
+            # A restriction whose filler is itself a restriction: shown as an AND of that one restriction.
+            self.g.nodes[nid] = Node(nid, "AND", "expression", "expression", None, f"AND\n{canon}", var)
+            self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
+            self.restriction(self.g.nodes[nid], "filler", filler, depth + 1)
+        return self.g.nodes[nid]
+
+    def edges_for_members(self, node: Node, op: str, items, depth: int) -> None:
+        var = node.var
+        for item in items:
+            if isinstance(item, str) and item.startswith("_:"):
+                self.attach(node, op, item, depth + 1)
+            elif isinstance(item, str):
+                if op == "ONE OF":
+                    continue
+                target = self.class_node(item)
+                pat = (f"{var} owl:complementOf {target.var} .",) if op == "NOT" else (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
+                self.edge(node, target, "", "operand", op, pat)
+
+    def edge(self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]) -> None:
+        eid = "e:" + _hash(source.id, label, target.id, kind, *pattern)
+        if eid in self.edge_ids:
+            return  # the same statement twice (two equal restrictions on one class): drawn once
+        self.edge_ids.add(eid)
+        index = len(self.g.edges)
+        self.g.edges.append(Edge(eid, source.id, target.id, label, kind, via, pattern))
+        self.g.out_edges[source.id].append(index)
+
+    # ------------------------------------------------------------------ the whole graph
+
+    def build(self, *, groups: str | None = None) -> OntologyGraph:
+        g = self.g
+        declared = [s for s, ts in self.types.items() if ts & CLASS_TYPES and s not in (THING, NOTHING)]
+        g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, f"owl:Thing\n{THING}", _iri(THING))
+        for iri in sorted(declared):
+            self.class_node(iri)
+        for s, o in self.sub:
+            if isinstance(o, str) and not o.startswith("_:"):
+                self.class_node(s)
+                self.class_node(o)
+        for s, o in self.eq:
+            if isinstance(o, str) and not o.startswith("_:"):
+                self.class_node(s)
+                self.class_node(o)
+        named_super: dict[str, list[str]] = defaultdict(list)
+        for s, o in self.sub:
+            if s in (THING, NOTHING):
+                continue
+            owner = self.class_node(s)
+            if isinstance(o, str) and o.startswith("_:"):
+                self.attach(owner, "subClassOf", o)
+            elif isinstance(o, str) and o != s:
+                target = self.class_node(o)
+                self.edge(owner, target, "subClassOf", "subClassOf", None, (f"{owner.var} rdfs:subClassOf {target.var} .",))
+                if o != THING:
+                    named_super[s].append(o)
+                g.parents[s].append(o)
+                g.children[o].append(s)
+        for s, o in self.eq:
+            owner = self.class_node(s)
+            if isinstance(o, str) and o.startswith("_:"):
+                self.attach(owner, "equivalentClass", o)
+            elif isinstance(o, str) and o != s:
+                target = self.class_node(o)
+                self.edge(owner, target, "equivalentClass", "equivalentClass", None, (f"{owner.var} owl:equivalentClass {target.var} .",))
+        for node in list(g.nodes.values()):
+            if node.kind == "class" and not named_super.get(node.id) and node.id not in g.parents:
+                self.edge(node, g.nodes[THING], "subClassOf", "implicit", None, (
+                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . FILTER(isIRI(?super) && ?super != owl:Thing) }}",
+                ))
+                g.parents[node.id].append(THING)
+                g.children[THING].append(node.id)
+        for node in g.nodes.values():
+            if node.kind == "class" and node.iri in self.comments:
+                g.comments[node.id] = self.comments[node.iri]
+        self._assign_groups(groups)
+        self._extra_views()
+        g.stats.update({
+            "triples": self.count,
+            "classes": sum(1 for n in g.nodes.values() if n.kind == "class"),
+            "nodes": len(g.nodes),
+            "edges": len(g.edges),
+        })
+        g.stats.setdefault("expressions", 0)
+        g.stats.setdefault("restrictions", 0)
+        return g
+
+    def _top(self, iri: str, memo: dict[str, str]) -> str:
+        """The top-level ancestor (a direct child of Thing) reached through first parents."""
+        path = []
+        cur = iri
+        while cur not in memo:
+            parents = [p for p in self.g.parents.get(cur, []) if p != THING and p not in path and p != cur]
+            if not parents:
+                memo[cur] = cur
+                break
+            path.append(cur)
+            cur = min(parents)
+        top = memo[cur]
+        for p in path:
+            memo[p] = top
+        return top
+
+    def _assign_groups(self, scheme: str | None) -> None:
+        g = self.g
+        classes = [n for n in g.nodes.values() if n.kind == "class"]
+        if scheme == "mixing" or MIXING_IRI in self.ontology_iris:
+            order = {root: (name, text) for root, name, text in MIXING_GROUPS}
+            for node in classes:
+                node.group = "other"
+                seen, frontier = set(), [node.id]
+                found = None
+                while frontier and not found:
+                    nxt = []
+                    for cur in frontier:
+                        if cur in order:
+                            found = order[cur]
+                            break
+                        for p in g.parents.get(cur, []):
+                            if p not in seen:
+                                seen.add(p)
+                                nxt.append(p)
+                    frontier = nxt
+                if found:
+                    node.group = found[0]
+            used = {n.group for n in g.nodes.values()}
+            g.groups = {name: {"label": text} for _, name, text in MIXING_GROUPS if name in used}
+            if "value" in used:
+                g.groups["value"] = {"label": "Motion parameters and other values"}
+        else:
+            memo: dict[str, str] = {}
+            tops: dict[str, int] = defaultdict(int)
+            top_of = {}
+            for node in classes:
+                top = self._top(node.id, memo)
+                top_of[node.id] = top
+                tops[top] += 1
+            biggest = sorted(tops, key=lambda t: (-tops[t], t))[:MAX_GENERIC_GROUPS]
+            names = {t: f"top:{_hash(t)}" for t in biggest}
+            for node in classes:
+                node.group = names.get(top_of[node.id], "other")
+            g.groups = {names[t]: {"label": self.label(t), "iri": t, "classes": tops[t]} for t in biggest}
+        used = {n.group for n in g.nodes.values()}
+        for name, text in SPECIAL_GROUPS.items():
+            if name in used and name not in g.groups:
+                g.groups[name] = {"label": text}
+
+    def _extra_views(self) -> None:
+        """Individuals (with their classes) and properties (with their hierarchy), off by default."""
+        g = self.g
+        inds, ind_edges = [], []
+        not_individual = CLASS_TYPES | set(PROPERTY_TYPES) | {OWL + "Ontology", OWL + "Restriction"}
+        for s, types in self.types.items():
+            if s in g.nodes or types & not_individual:
+                continue
+            classes = sorted(t for t in types if t in g.nodes and g.nodes[t].kind in ("class", "thing"))
+            if not classes and OWL + "NamedIndividual" not in types:
+                continue
+            label = self.label(s)
+            inds.append(Node(s, label, "individual", "individual", s, self.title(s, label), _iri(s)))
+            for c in classes:
+                ind_edges.append(Edge("e:" + _hash(s, "type", c), s, c, "type", "type", None, (f"{_iri(s)} rdf:type {_iri(c)} .",)))
+        props, prop_edges = [], []
+        seen = set()
+        for s, types in self.types.items():
+            kinds = [PROPERTY_TYPES[t] for t in types if t in PROPERTY_TYPES]
+            if kinds and s not in g.nodes:
+                label = self.label(s)
+                props.append(Node("p:" + s, label, "property", "property", s, self.title(s, label) + f"\n({kinds[0]})", _iri(s)))
+                seen.add(s)
+        for s, o in self.subprops:
+            if s in seen and o in seen:
+                prop_edges.append(Edge("e:" + _hash(s, "subPropertyOf", o), "p:" + s, "p:" + o, "subPropertyOf", "subPropertyOf", None,
+                                       (f"{_iri(s)} rdfs:subPropertyOf {_iri(o)} .",)))
+        g.extra = {"individuals": (inds, ind_edges), "properties": (props, prop_edges)}
+        g.stats["individuals"] = len(inds)
+        g.stats["properties"] = len(props)
+
+
+def _qname(pred: str) -> str:
+    return "owl:" + pred[len(OWL):] if pred.startswith(OWL) else _iri(pred)
+
+
+def build_graph(triples: Iterable[ox.Triple], *, groups: str | None = None) -> OntologyGraph:
+    """The compact graph of an ontology's triples."""
+    return _Builder(triples).build(groups=groups)
