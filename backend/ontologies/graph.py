@@ -3,10 +3,12 @@ and labelled edges, never a blank node; in vis-network's shape, with a SPARQL pa
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Iterable
 
 import pyoxigraph as ox
@@ -25,6 +27,8 @@ SUBCLASS, LABEL, COMMENT = RDFS + "subClassOf", RDFS + "label", RDFS + "comment"
 EQUIVALENT = OWL + "equivalentClass"
 THING, NOTHING = OWL + "Thing", OWL + "Nothing"
 PREF_LABEL = SKOS + "prefLabel"
+SUBPROPERTY = RDFS + "subPropertyOf"
+_ONTOLOGY = OWL + "Ontology"
 CLASS_TYPES = {OWL + "Class", RDFS + "Class"}
 PROPERTY_TYPES = {
     OWL + "ObjectProperty": "object property",
@@ -92,6 +96,7 @@ def _hash(*parts: str) -> str:
     return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
 
 
+@lru_cache(maxsize=1 << 16)
 def _local(iri: str) -> str:
     for sep in ("#", "/", ":"):
         if sep in iri.rstrip(sep):
@@ -182,10 +187,11 @@ class _Builder:
     """One pass over the triples into indexes, then the compact graph."""
 
     def __init__(self, triples: Iterable[ox.Triple]) -> None:
-        self.types: dict[str, set[str]] = defaultdict(set)
+        self.types: dict[str, set[str]] = {}
         self.sub: list[tuple[str, object]] = []
         self.eq: list[tuple[str, object]] = []
-        self.blank: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+        self.blank: dict[str, dict[str, list]] = {}
+        self._canon: dict[str, str] = {}
         self.labels: dict[str, list[ox.Literal]] = defaultdict(list)
         self.pref: dict[str, list[ox.Literal]] = defaultdict(list)
         self.comments: dict[str, str] = {}
@@ -206,37 +212,63 @@ class _Builder:
         return term  # a Literal (or a quoted triple), kept as is
 
     def _index(self, triples) -> None:
-        key = self._key
+        # The hot loop: locals and plain dicts, because it runs once per triple.
         named, blank, literal = ox.NamedNode, ox.BlankNode, ox.Literal
+        types, blanks, labels, prefs, comments = self.types, self.blank, self.labels, self.pref, self.comments
+        sub_append, eq_append, subprop_append = self.sub.append, self.eq.append, self.subprops.append
+        expression_predicates = EXPRESSION_PREDICATES
+        count = 0
         for t in triples:
-            self.count += 1
-            s_term, p, o_term = t.subject, t.predicate.value, t.object
-            if type(s_term) is blank:
-                if p in EXPRESSION_PREDICATES:
-                    self.blank["_:" + s_term.value][p].append(key(o_term))
+            count += 1
+            s_term = t.subject
+            p = t.predicate.value
+            o_term = t.object
+            s_kind = type(s_term)
+            o_kind = type(o_term)
+            if o_kind is named:
+                o = o_term.value
+            elif o_kind is blank:
+                o = "_:" + o_term.value
+            else:
+                o = o_term
+            if s_kind is blank:
+                if p in expression_predicates:
+                    key = "_:" + s_term.value
+                    props = blanks.get(key)
+                    if props is None:
+                        props = blanks[key] = {}
+                    values = props.get(p)
+                    if values is None:
+                        props[p] = [o]
+                    else:
+                        values.append(o)
                 continue
-            if type(s_term) is not named:
+            if s_kind is not named:
                 continue
             s = s_term.value
             if p == TYPE:
-                if type(o_term) is named:
-                    o = o_term.value
-                    self.types[s].add(o)
-                    if o == OWL + "Ontology":
+                if o_kind is named:
+                    known = types.get(s)
+                    if known is None:
+                        types[s] = {o}
+                    else:
+                        known.add(o)
+                    if o == _ONTOLOGY:
                         self.ontology_iris.append(s)
             elif p == SUBCLASS:
-                self.sub.append((s, key(o_term)))
+                sub_append((s, o))
             elif p == EQUIVALENT:
-                self.eq.append((s, key(o_term)))
-            elif p == LABEL and type(o_term) is literal:
-                self.labels[s].append(o_term)
-            elif p == PREF_LABEL and type(o_term) is literal:
-                self.pref[s].append(o_term)
-            elif (p == COMMENT or p == IAO_DEFINITION) and type(o_term) is literal:
-                if p == COMMENT or s not in self.comments:
-                    self.comments[s] = o_term.value
-            elif p == RDFS + "subPropertyOf" and type(o_term) is named:
-                self.subprops.append((s, o_term.value))
+                eq_append((s, o))
+            elif o_kind is literal:
+                if p == LABEL:
+                    labels[s].append(o)
+                elif p == PREF_LABEL:
+                    prefs[s].append(o)
+                elif p == COMMENT or (p == IAO_DEFINITION and s not in comments):
+                    comments[s] = o.value
+            elif p == SUBPROPERTY and o_kind is named:
+                subprop_append((s, o))
+        self.count = count
 
     # ------------------------------------------------------------------ labels
 
@@ -308,9 +340,17 @@ class _Builder:
             return str(term)
         if not term.startswith("_:"):
             return _local(term)
+        cached = self._canon.get(term)
+        if cached is not None:
+            return cached
         if term in seen:
             return "(cycle)"
-        seen = seen | {term}
+        text = self._render(term, seen | {term})
+        if "(cycle)" not in text:
+            self._canon[term] = text
+        return text
+
+    def _render(self, term: str, seen: frozenset) -> str:
         b = self.blank.get(term, {})
         for pred, op in OPERATORS.items():
             if pred in b:
@@ -658,4 +698,12 @@ def _qname(pred: str) -> str:
 
 def build_graph(triples: Iterable[ox.Triple], *, groups: str | None = None) -> OntologyGraph:
     """The compact graph of an ontology's triples."""
-    return _Builder(triples).build(groups=groups)
+    # Building allocates millions of small objects and no cycles; the cyclic collector would
+    # rescan them again and again (a third of the time on large graphs).
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _Builder(triples).build(groups=groups)
+    finally:
+        if enabled:
+            gc.enable()
