@@ -274,6 +274,7 @@ class _Builder:
 
     def label(self, iri: str) -> str:
         for pool in (self.labels.get(iri), self.pref.get(iri)):
+            pool = [lit for lit in pool if lit.value.strip()] if pool else None
             if pool:
                 for lit in pool:
                     if lit.language == "en" or (lit.language or "").startswith("en-"):
@@ -314,7 +315,8 @@ class _Builder:
             nid = "v:" + _hash(owner, prop, str(value))
             dt = value.datatype.value if value.datatype else None
             title = f"{value.value}" + (f"\n{dt}" if dt else "") + (f"\n@{value.language}" if value.language else "")
-            node = Node(nid, value.value, "value", "value", None, title, str(value))
+            shown = value.value if value.value.strip() else f'"{value.value}"'
+            node = Node(nid, shown, "value", "value", None, title, str(value))
         else:
             nid = "v:" + _hash(owner, prop, str(value))
             node = Node(nid, str(value), "value", "value", None, str(value), None)
@@ -581,7 +583,7 @@ class _Builder:
         for node in list(g.nodes.values()):
             if node.kind == "class" and not named_super.get(node.id) and node.id not in g.parents:
                 self.edge(node, g.nodes[THING], "subClassOf", "implicit", None, (
-                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . FILTER(isIRI(?super) && ?super != owl:Thing) }}",
+                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
                 ))
                 g.parents[node.id].append(THING)
                 g.children[THING].append(node.id)

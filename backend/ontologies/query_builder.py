@@ -97,6 +97,10 @@ class QueryBuilder:
             f"The graph has no triple ({triple.subject}, {triple.predicate}, {triple.object}).", field="triples"
         )
 
+    def _is_hierarchy(self, edge: Edge) -> bool:
+        """subClassOf or equivalentClass between named classes (not into a class expression)."""
+        return edge.kind in HIERARCHY_KINDS and self.graph.nodes[edge.target].kind in ("class", "thing")
+
     def _root(self, edge: Edge) -> Edge:
         """The edge from a named class that the expression holding this edge hangs from."""
         seen = set()
@@ -151,13 +155,13 @@ class QueryBuilder:
             if not isinstance(t, dict) or not all(isinstance(t.get(k), str) for k in ("subject", "predicate", "object")):
                 raise RequestError("Each triple must be an object with string subject, predicate and object.", field="triples")
             chosen.append(self._edge_of(_Triple(t["subject"], t["predicate"], t["object"])))
-        hierarchy = [e for e in chosen if e.kind in HIERARCHY_KINDS]
+        hierarchy = [e for e in chosen if self._is_hierarchy(e)]
         views = []
         if hierarchy:
             views.append(self._view("hierarchy", "Class hierarchy", list({e.id: e for e in hierarchy}.values())))
         roots: dict[str, Edge] = {}
         for edge in chosen:
-            if edge.kind in HIERARCHY_KINDS:
+            if self._is_hierarchy(edge):
                 continue
             root = self._root(edge)
             roots.setdefault(root.id, root)
