@@ -20,7 +20,8 @@
         ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
         ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
         ├── QueryRefusedError        updates, SERVICE, anything not read-only (400 query_refused)
-        └── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
+        ├── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
+        └── QueryAbortedError        a query that stopped its worker, e.g. out of memory (422 query_aborted)
 
 Every error turns into ``{"error": {"code", "message", ...fields}}`` through ``to_dict``.
 """
@@ -51,6 +52,7 @@ __all__ = [
     "QueryError",
     "QueryRefusedError",
     "QueryTimeoutError",
+    "QueryAbortedError",
 ]
 
 
@@ -204,3 +206,10 @@ class QueryTimeoutError(OntologyError):
 
     status = 422
     code = "query_timeout"
+
+
+class QueryAbortedError(OntologyError):
+    """A query that stopped the process running it, most often by running out of its memory limit."""
+
+    status = 422
+    code = "query_aborted"

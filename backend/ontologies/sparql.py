@@ -1,0 +1,419 @@
+"""Read-only SPARQL over one ontology's N-Triples file, in worker processes with hard time and memory limits.
+
+    >>> runner = SparqlRunner()
+    >>> runner.run("data.nt", "ASK { ?s ?p ?o }", timeout_s=2.0)
+    {'head': {}, 'boolean': True}
+
+Results are SPARQL 1.1 JSON. CONSTRUCT and DESCRIBE give the same shape as SELECT, one binding per
+triple with the variables ``subject``, ``predicate`` and ``object``. More than ``max_rows`` rows are
+cut, and the answer then carries ``"truncated": true``.
+
+pyoxigraph cannot cancel a query and evaluates ASK, ORDER BY and aggregates as soon as a query is
+parsed, so every parse and evaluation happens in a worker process: the parent kills it when the time
+limit passes, and the worker's address space is capped so that a runaway query aborts the worker
+rather than exhausting the machine's memory.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import re
+import signal
+import threading
+import weakref
+from collections import OrderedDict
+from itertools import islice
+from typing import Any
+
+import pyoxigraph as ox
+
+from .. import errors
+from ..errors import (
+    MixingError,
+    OntologyNotFoundError,
+    QueryAbortedError,
+    QueryError,
+    QueryRefusedError,
+    QueryTimeoutError,
+)
+
+__all__ = ["SparqlRunner", "check_query"]
+
+MAX_QUERY_BYTES = 100 * 1024
+MAX_DEPTH = 200  # pyoxigraph's parser overflows its stack near 5000 nested brackets
+
+_FORMS = ("SELECT", "ASK", "CONSTRUCT", "DESCRIBE")
+_UPDATES = frozenset({"INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD"})
+_XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
+_TRIPLE_VARS = ("subject", "predicate", "object")
+
+_TOKEN = re.compile(
+    r"""
+      (?P<space>\s+)
+    | (?P<comment>\#[^\n\r]*)
+    | (?P<iri><[^<>"{}|^`\\\x00-\x20]*>)
+    | (?P<string>'''(?:'{0,2}(?:[^'\\]|\\.))*'''
+                | \"\"\"(?:"{0,2}(?:[^"\\]|\\.))*\"\"\"
+                | '(?:[^'\\\n\r]|\\.)*'
+                | "(?:[^"\\\n\r]|\\.)*")
+    | (?P<var>[?$][\w\u00B7\u0300-\u036F\u203F-\u2040]+)
+    | (?P<pname>(?:[^\W\d_][\w.\-\u00B7]*)?:(?:[\w:%\-\u00B7]|\\.|\.(?=[\w:%\\\-\u00B7]))*)
+    | (?P<bnode>_:(?:[\w\-\u00B7]|\.(?=[\w\-\u00B7]))*)
+    | (?P<word>[^\W\d]\w*)
+    | (?P<number>\d+)
+    | (?P<other>.)
+    """,
+    re.VERBOSE | re.DOTALL,
+)
+_SERVICE = re.compile("service", re.IGNORECASE)
+_SYNTAX = re.compile(r"error at (\d+):(\d+): (.*)", re.DOTALL)
+
+
+# ---- checks in the parent: cheap, lexical, never run pyoxigraph
+
+
+def _position(text: str, offset: int) -> tuple[int, int]:
+    line = text.count("\n", 0, offset) + 1
+    return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+
+
+def check_query(text: str) -> None:
+    """Refuse what is not one read-only query: updates, SERVICE, oversized or too deeply nested text."""
+    size = len(text.encode("utf-8"))
+    if size > MAX_QUERY_BYTES:
+        raise QueryRefusedError(
+            f"The query is {size} bytes long; queries are limited to {MAX_QUERY_BYTES} bytes.",
+            limit_bytes=MAX_QUERY_BYTES,
+        )
+    if not text.strip():
+        raise QueryError("The query is empty; send a SELECT, ASK, CONSTRUCT or DESCRIBE query.")
+    depth = 0
+    head: str | None = "start"  # the prologue (BASE and PREFIX lines) before the query form
+    bad_head: tuple[str, int] | None = None
+    for match in _TOKEN.finditer(text):
+        kind, value, start = match.lastgroup, match.group(), match.start()
+        if kind in ("space", "comment"):
+            continue
+        if kind == "word":
+            upper = value.upper()
+            if upper in _UPDATES:
+                line, column = _position(text, start)
+                raise QueryRefusedError(
+                    f"SPARQL updates are refused: {value} at line {line}, column {column} would change the "
+                    "ontology, and only ASK, SELECT, CONSTRUCT and DESCRIBE queries run here.",
+                    keyword=upper, line=line, column=column,
+                )
+            # pyoxigraph does not need a space after a keyword, so "trueSERVICE" is SERVICE too
+            if "SERVICE" in upper:
+                line, column = _position(text, start)
+                raise QueryRefusedError(
+                    f"Federated queries are refused: SERVICE at line {line}, column {column} would send "
+                    "a query to another server.",
+                    keyword="SERVICE", line=line, column=column,
+                )
+        elif kind == "other" and value in "([{":
+            depth += 1
+            if depth > MAX_DEPTH:
+                line, column = _position(text, start)
+                raise QueryRefusedError(
+                    f"The query nests brackets more than {MAX_DEPTH} levels deep (at line {line}, column {column}).",
+                    limit_depth=MAX_DEPTH, line=line, column=column,
+                )
+        elif kind == "other" and value in ")]}":
+            depth = max(depth - 1, 0)
+        head = _next_head(head, kind, value)
+        if head == "bad" and bad_head is None:
+            bad_head = (value, start)
+    if bad_head is not None:
+        value, start = bad_head
+        line, column = _position(text, start)
+        raise QueryError(
+            "A query starts with SELECT, ASK, CONSTRUCT or DESCRIBE after any BASE and PREFIX "
+            f"declarations; this one has {value[:40]!r} at line {line}, column {column}.",
+            line=line, column=column,
+        )
+
+
+def _next_head(state: str | None, kind: str, value: str) -> str | None:
+    """One step through the prologue: None once the query form is seen, "bad" if it is not one."""
+    if state in (None, "bad"):
+        return state
+    if state == "start":
+        upper = value.upper() if kind == "word" else ""
+        if upper == "BASE":
+            return "base"
+        if upper == "PREFIX":
+            return "prefix"
+        # pyoxigraph reads "SELECTDISTINCT" as two keywords; leave such text to its parser
+        return None if upper.startswith(_FORMS) else "bad"
+    if state == "prefix":
+        return "prefix_iri" if kind == "pname" else None
+    return "start" if kind == "iri" else None  # a malformed prologue is left to pyoxigraph's message
+
+
+# ---- the worker process
+
+
+def _serve(conn, memory_limit_mb: int | None, max_stores: int) -> None:
+    """A worker's life: answer jobs from the parent until it closes the pipe."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    if memory_limit_mb:
+        try:
+            import resource
+
+            limit = memory_limit_mb * 1024 * 1024
+            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+        except (ImportError, ValueError, OSError):
+            pass  # no address-space limit on this platform; the time limit still holds
+    stores: OrderedDict[tuple, ox.Store] = OrderedDict()
+    conn.send(("ready",))
+    while True:
+        try:
+            path, key, query, max_rows = conn.recv()
+        except EOFError:
+            return
+        try:
+            reply = ("ok", _answer(_store(stores, max_stores, path, key), query, max_rows))
+        except MixingError as exc:
+            reply = ("error", type(exc).__name__, exc.message, exc.fields)
+        except Exception as exc:  # anything else is a bug, reported rather than killing the worker
+            reply = ("failed", f"{type(exc).__name__}: {exc}")
+        conn.send(reply)
+
+
+def _store(stores: OrderedDict, max_stores: int, path: str, key: tuple) -> ox.Store:
+    """The in-memory store of an N-Triples file, from the LRU or loaded now."""
+    if key in stores:
+        stores.move_to_end(key)
+        return stores[key]
+    for stale in [k for k in stores if k[0] == path]:
+        del stores[stale]
+    store = ox.Store()
+    try:
+        store.load(path=path, format=ox.RdfFormat.N_TRIPLES)
+    except (SyntaxError, OSError) as exc:
+        raise MixingError(f"The ontology's N-Triples file could not be loaded: {exc}.") from exc
+    stores[key] = store
+    while len(stores) > max_stores:
+        stores.popitem(last=False)
+    return store
+
+
+def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
+    """Run one query on a store; the results as SPARQL 1.1 JSON."""
+    if _SERVICE.search(query):
+        # The parent's lexical check can be fooled where "<" is both an IRI and less-than. Every
+        # "service" defused, the query must still parse: if it only parsed with one of them, that one
+        # is the SERVICE keyword. An empty store, and no SERVICE left, make evaluating it harmless.
+        defused = _SERVICE.sub(lambda m: "x" + m.group()[1:], query)
+        try:
+            ox.Store().query(defused)
+        except SyntaxError as exc:
+            raise _query_error(exc) from exc
+        except (RuntimeError, OSError, ValueError):
+            pass  # it parsed, which is all this asks
+    try:
+        result = store.query(query)
+        if isinstance(result, ox.QueryBoolean):
+            return json.loads(result.serialize(format=ox.QueryResultsFormat.JSON))
+        if isinstance(result, ox.QuerySolutions):
+            names = [v.value for v in result.variables]
+            rows = ({n: _term(t) for n, t in zip(names, s) if t is not None} for s in result)
+        else:
+            names = list(_TRIPLE_VARS)
+            rows = ({n: _term(t) for n, t in zip(names, (t.subject, t.predicate, t.object))} for t in result)
+        bindings = list(islice(rows, max_rows))
+        truncated = next(rows, None) is not None
+    except SyntaxError as exc:
+        raise _query_error(exc) from exc
+    except (RuntimeError, OSError, ValueError) as exc:
+        raise QueryError(f"The query could not be evaluated: {exc}.") from exc
+    answer: dict[str, Any] = {"head": {"vars": names}, "results": {"bindings": bindings}}
+    if truncated:
+        answer["truncated"] = True
+    return answer
+
+
+def _query_error(exc: SyntaxError) -> QueryError:
+    found = _SYNTAX.match(str(exc))
+    if not found:
+        return QueryError(f"The query does not parse: {exc}.")
+    line, column, detail = int(found[1]), int(found[2]), found[3]
+    return QueryError(
+        f"The query does not parse at line {line}, column {column}: {detail}.", line=line, column=column
+    )
+
+
+def _term(term) -> dict[str, Any]:
+    """One RDF term in SPARQL 1.1 JSON (with RDF 1.2 triple terms and base directions)."""
+    if isinstance(term, ox.NamedNode):
+        return {"type": "uri", "value": term.value}
+    if isinstance(term, ox.BlankNode):
+        return {"type": "bnode", "value": term.value}
+    if isinstance(term, ox.Literal):
+        out = {"type": "literal", "value": term.value}
+        if term.language:
+            out["xml:lang"] = term.language
+            if term.direction is not None:
+                out["its:dir"] = str(term.direction)
+        elif term.datatype.value != _XSD_STRING:
+            out["datatype"] = term.datatype.value
+        return out
+    return {"type": "triple", "value": {n: _term(getattr(term, n)) for n in _TRIPLE_VARS}}
+
+
+# ---- the pool in the parent
+
+
+class _Worker:
+    """One worker process and the parent's end of its pipe; used by one thread at a time."""
+
+    def __init__(self, context, memory_limit_mb: int | None, max_stores: int) -> None:
+        self.memory_limit_mb = memory_limit_mb
+        self.conn, child = context.Pipe()
+        self.process = context.Process(
+            target=_serve, args=(child, memory_limit_mb, max_stores), name="sparql-worker", daemon=True
+        )
+        self.process.start()
+        child.close()  # so that the worker's death reads as EOF here
+        self.ready = False
+
+    def wait_ready(self, timeout_s: float) -> None:
+        if self.ready:
+            return
+        try:
+            if self.conn.poll(timeout_s) and self.conn.recv() == ("ready",):
+                self.ready = True
+                return
+        except (EOFError, OSError):
+            pass
+        raise MixingError(
+            f"The SPARQL worker process did not start within {timeout_s:g} s (exit code {self.process.exitcode})."
+        )
+
+    def ask(self, job: tuple, timeout_s: float) -> tuple:
+        try:
+            self.conn.send(job)
+            if self.conn.poll(timeout_s):
+                return self.conn.recv()
+        except (EOFError, OSError) as exc:
+            raise self._died() from exc
+        raise QueryTimeoutError(
+            f"The query ran past its time limit of {timeout_s:g} s and was stopped.", limit_s=timeout_s
+        )
+
+    def _died(self) -> QueryAbortedError:
+        self.process.join(2)
+        code = self.process.exitcode
+        why = ""
+        if code == -signal.SIGABRT and self.memory_limit_mb:
+            why = f", most likely by needing more than its {self.memory_limit_mb} MB of memory"
+        elif code == -signal.SIGSEGV:
+            why = ", most likely by nesting too deeply for the parser"
+        return QueryAbortedError(
+            f"The query stopped its worker process (exit code {code}){why}; it was not answered.",
+            limit_mb=self.memory_limit_mb, exit_code=code,
+        )
+
+    def kill(self) -> None:
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(5)
+        self.conn.close()
+
+
+def _kill_all(workers: set) -> None:
+    for worker in list(workers):
+        worker.kill()
+    workers.clear()
+
+
+class SparqlRunner:
+    """A small pool of long-lived worker processes answering read-only SPARQL with time and memory limits."""
+
+    def __init__(
+        self,
+        *,
+        workers: int = 2,
+        memory_limit_mb: int | None = 2048,
+        stores_per_worker: int = 4,
+        start_timeout_s: float = 60.0,
+    ) -> None:
+        if workers < 1:
+            raise ValueError("A SparqlRunner needs at least one worker.")
+        self._size = workers
+        self._memory_limit_mb = memory_limit_mb
+        self._stores = stores_per_worker
+        self._start_timeout_s = start_timeout_s
+        self._context = multiprocessing.get_context("spawn")
+        self._cond = threading.Condition()
+        self._all: set[_Worker] = set()
+        self._idle: list[_Worker] = []
+        self._finalizer = weakref.finalize(self, _kill_all, self._all)
+
+    def run(self, path: str | os.PathLike, query: str, *, timeout_s: float = 10.0, max_rows: int = 10_000) -> dict[str, Any]:
+        """The results of a read-only query on an N-Triples file, as SPARQL 1.1 JSON."""
+        if not timeout_s > 0 or max_rows < 0:
+            raise ValueError("timeout_s must be positive and max_rows not negative.")
+        check_query(query)
+        try:
+            stat = os.stat(path)
+        except FileNotFoundError as exc:
+            raise OntologyNotFoundError("The ontology's N-Triples file is gone; it may just have been deleted.") from exc
+        name = str(path)
+        key = (name, stat.st_mtime_ns, stat.st_size)
+        worker = self._acquire()
+        keep = replace = False
+        try:
+            worker.wait_ready(self._start_timeout_s)  # starting a worker is not the query's time
+            replace = True
+            reply = worker.ask((name, key, query, max_rows), timeout_s)
+            keep = True
+        finally:
+            self._release(worker, keep=keep, replace=replace)
+        if reply[0] == "ok":
+            return reply[1]
+        if reply[0] == "error":
+            _, name, message, fields = reply
+            raise getattr(errors, name, MixingError)(message, **fields)
+        raise MixingError(f"The query failed in its worker process: {reply[1]}.")
+
+    def close(self) -> None:
+        """Stop every worker; a later run starts fresh ones."""
+        with self._cond:
+            workers = list(self._all)
+            self._all.clear()
+            self._idle.clear()
+            self._cond.notify_all()
+        for worker in workers:
+            worker.kill()
+
+    def _spawn(self) -> _Worker:
+        worker = _Worker(self._context, self._memory_limit_mb, self._stores)
+        self._all.add(worker)
+        return worker
+
+    def _acquire(self) -> _Worker:
+        with self._cond:
+            while True:
+                if self._idle:
+                    return self._idle.pop()
+                if len(self._all) < self._size:
+                    return self._spawn()
+                self._cond.wait()
+
+    def _release(self, worker: _Worker, *, keep: bool, replace: bool) -> None:
+        with self._cond:
+            if keep and worker in self._all:
+                self._idle.append(worker)
+                self._cond.notify()
+                return
+            self._all.discard(worker)
+        worker.kill()
+        with self._cond:
+            # start the replacement now, so that the next query does not wait for it to boot
+            if replace and len(self._all) < self._size:
+                self._idle.append(self._spawn())
+            self._cond.notify()
