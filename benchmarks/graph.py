@@ -1,0 +1,157 @@
+"""Load + compact graph: the project beside a plain rdflib baseline, on real and generated ontologies.
+
+The project: detect the syntax, check it is safe, parse (pyoxigraph, py-horned-owl for OWL syntaxes),
+build the compact graph and serialise its vis-network JSON. The baseline: rdflib's default
+in-memory parse, then one walk of the triples into nodes (classes) and edges (subClassOf,
+equivalentClass). Each run is a fresh process, so times include nothing cached and the peak
+memory (max RSS) is that run's own.
+
+    python benchmarks/graph.py                 # everything (the 500k-triple baseline takes about a minute)
+    python benchmarks/graph.py --quick         # without the 500k-triple ontology
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SHARED = ROOT.parent / "shared" / "ontologies"
+REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl"]
+
+
+def run_project(path: Path) -> dict:
+    from backend.ontologies.graph import build_graph
+    from backend.ontologies.loading import load_bytes
+
+    data = path.read_bytes()
+    t0 = time.perf_counter()
+    loaded = load_bytes(data, filename=path.name)
+    t1 = time.perf_counter()
+    graph = build_graph(loaded.triples)
+    body = json.dumps(graph.to_vis(), separators=(",", ":"))
+    t2 = time.perf_counter()
+    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(loaded.triples),
+            "nodes": len(graph.nodes), "edges": len(graph.edges), "json_bytes": len(body), "format": loaded.format}
+
+
+def run_baseline(path: Path) -> dict:
+    import rdflib
+    from rdflib.namespace import OWL, RDF, RDFS
+
+    fmt = "xml" if path.suffix in (".owl", ".rdf", ".xml") else rdflib.util.guess_format(str(path))
+    t0 = time.perf_counter()
+    g = rdflib.Graph()
+    try:
+        g.parse(path, format=fmt)
+    except Exception as exc:  # rdflib cannot read OWL functional syntax
+        return {"error": f"rdflib cannot read it: {type(exc).__name__}"}
+    t1 = time.perf_counter()
+    nodes, edges = {}, []
+    for s, p, o in g:
+        if p == RDF.type and o in (OWL.Class, RDFS.Class):
+            nodes[str(s)] = {"id": str(s), "label": str(s)}
+        elif p in (RDFS.subClassOf, OWL.equivalentClass):
+            edges.append({"from": str(s), "to": str(o), "label": "subClassOf" if p == RDFS.subClassOf else "equivalentClass"})
+    for s, label in g.subject_objects(RDFS.label):
+        if str(s) in nodes:
+            nodes[str(s)]["label"] = str(label)
+    body = json.dumps({"nodes": list(nodes.values()), "edges": edges})
+    t2 = time.perf_counter()
+    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g), "nodes": len(nodes),
+            "edges": len(edges), "json_bytes": len(body)}
+
+
+def one(kind: str, path: str) -> None:
+    result = run_project(Path(path)) if kind == "project" else run_baseline(Path(path))
+    result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps(result))
+
+
+def measure(kind: str, path: Path, timeout: int = 900) -> dict:
+    done = subprocess.run([sys.executable, __file__, "--one", kind, str(path)], capture_output=True, text=True, timeout=timeout)
+    if done.returncode != 0:
+        return {"error": done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit {done.returncode}"}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def functional_as_rdfxml(path: Path, folder: Path) -> Path:
+    """The same ontology in RDF/XML, so the baseline has something it can read."""
+    import pyhornedowl
+
+    out = folder / (path.stem + ".rdfxml.owl")
+    out.write_text(pyhornedowl.open_ontology_from_string(path.read_text(encoding="utf-8"), "ofn").save_to_string("rdf"), encoding="utf-8")
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="leave out the 500k-triple ontology")
+    parser.add_argument("--one", nargs=2, metavar=("KIND", "PATH"), help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.one:
+        one(*args.one)
+        return 0
+
+    from backend.ontologies.synthetic import generate
+
+    folder = Path(tempfile.mkdtemp(prefix="graph-bench-"))
+    cases: list[tuple[str, Path, Path | None]] = []
+    for name in REAL:
+        path = SHARED / name
+        if path.exists():
+            first = path.read_text(encoding="utf-8", errors="replace")[:2000]
+            functional = "Prefix(" in first or "Ontology(" in first
+            cases.append((name, path, functional_as_rdfxml(path, folder) if functional else None))
+    mid = folder / "synthetic-47k.owl"
+    mid.write_bytes(generate(4900, seed=1, expressions_per_class=0.6))
+    cases.append(("synthetic 4.9k classes (RDF/XML)", mid, None))
+    if not args.quick:
+        big = folder / "synthetic-500k.owl"
+        big.write_bytes(generate(50000, seed=2, expressions_per_class=0.7))
+        cases.append(("synthetic 50k classes (RDF/XML)", big, None))
+
+    print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}  nodes/edges (project)")
+    results = {}
+    for name, path, baseline_path in cases:
+        project = measure("project", path)
+        baseline = measure("baseline", baseline_path or path)
+        results[name] = (project, baseline)
+        if "error" in project:
+            print(f"{name:38} project failed: {project['error']}")
+            continue
+        base_s = baseline.get("seconds")
+        ratio = f"{base_s / project['seconds']:7.1f}x" if base_s else "    n/a"
+        base_txt = f"{base_s:9.3f}s" if base_s else "    (n/a)"
+        note = "" if baseline_path is None else "  (baseline on the RDF/XML conversion: rdflib cannot read functional syntax)"
+        print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
+              f"  {project['nodes']}/{project['edges']}{note}")
+
+    mid_p, mid_b = results["synthetic 4.9k classes (RDF/XML)"]
+    goals = [
+        (f"{mid_p['triples']}-triple RDF/XML in under 0.5 s ({mid_p['seconds']:.3f} s)", mid_p["seconds"] < 0.5),
+        (f"at least 10x faster than the baseline ({mid_b['seconds'] / mid_p['seconds']:.1f}x)", mid_b["seconds"] / mid_p["seconds"] >= 10),
+    ]
+    if not args.quick:
+        big_p, big_b = results["synthetic 50k classes (RDF/XML)"]
+        goals += [
+            (f"{big_p['triples']} triples in under 10 s ({big_p['seconds']:.2f} s)", big_p["seconds"] < 10),
+            (f"under 2 GB peak memory ({big_p['peak_mb']:.0f} MB)", big_p["peak_mb"] < 2048),
+        ]
+        if "seconds" in big_b:
+            print(f"\n500k baseline: {big_b['seconds']:.1f} s, {big_b['peak_mb']:.0f} MB; ratio {big_b['seconds'] / big_p['seconds']:.1f}x")
+    print()
+    for text, ok in goals:
+        print(f"goal {'met ' if ok else 'MISSED'}  {text}")
+    return 0 if all(ok for _, ok in goals) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
