@@ -1,0 +1,688 @@
+"""Reading an ontology file in any of nine syntaxes, safely, into one list of RDF triples.
+
+    >>> loaded = load_bytes(b"@prefix owl: <http://www.w3.org/2002/07/owl#> . <http://x.org/A> a owl:Class .")
+    >>> loaded.format, len(loaded.triples)
+    ('turtle', 1)
+
+The syntax is recognised by content first and by file name second; when the first guess does not
+parse, the other syntaxes of its family are tried. Nothing is ever fetched: not owl:imports, not
+DTDs, not external entities, not remote JSON-LD contexts. XML inputs are refused before parsing when
+their DOCTYPE asks for anything but small internal entities, which are expanded here, bounded.
+"""
+
+from __future__ import annotations
+
+import re
+import xml.parsers.expat
+from dataclasses import dataclass, field
+from pathlib import PurePosixPath
+from types import MappingProxyType
+
+import numpy as np
+import pyhornedowl
+import pyoxigraph as ox
+
+from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+
+__all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format"]
+
+FORMATS = MappingProxyType({
+    "rdfxml": "RDF/XML",
+    "turtle": "Turtle",
+    "ntriples": "N-Triples",
+    "n3": "N3",
+    "jsonld": "JSON-LD",
+    "trig": "TriG",
+    "owlxml": "OWL/XML",
+    "ofn": "OWL functional syntax",
+    "omn": "Manchester syntax",
+})
+
+# Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
+# RDF/XML and JSON-LD parsers slow down with the square of the depth; real ontologies stay far below.
+MAX_NESTING = 64
+MAX_ENTITY_BYTES = 64 * 1024
+MAX_ENTITIES_BYTES = 1024 * 1024
+MAX_ENTITY_NESTING = 16
+
+# Relative IRIs resolve against this, as other tools resolve them against the file's location;
+# the .invalid domain (RFC 2606) can never be fetched.
+BASE_IRI = "http://upload.invalid/"
+
+_RDF_FORMATS = {
+    "rdfxml": ox.RdfFormat.RDF_XML,
+    "turtle": ox.RdfFormat.TURTLE,
+    "ntriples": ox.RdfFormat.N_TRIPLES,
+    "n3": ox.RdfFormat.N3,
+    "jsonld": ox.RdfFormat.JSON_LD,
+    "trig": ox.RdfFormat.TRIG,
+}
+_HORNED = {"owlxml": "owx", "ofn": "ofn", "omn": "omn"}
+_FAMILY = {
+    "rdfxml": ("rdfxml", "owlxml"),
+    "owlxml": ("owlxml", "rdfxml"),
+    "turtle": ("turtle", "trig", "n3"),
+    "ntriples": ("ntriples", "turtle", "trig", "n3"),
+    "trig": ("trig", "turtle", "n3"),
+    "n3": ("n3", "turtle", "trig"),
+    "jsonld": ("jsonld",),
+    "ofn": ("ofn", "omn"),
+    "omn": ("omn", "ofn"),
+}
+_EXTENSIONS = {
+    ".owl": ("rdfxml", "owlxml", "ofn"),
+    ".rdf": ("rdfxml",),
+    ".xml": ("rdfxml", "owlxml"),
+    ".ttl": ("turtle",),
+    ".nt": ("ntriples",),
+    ".n3": ("n3",),
+    ".jsonld": ("jsonld",),
+    ".json": ("jsonld",),
+    ".trig": ("trig",),
+    ".owx": ("owlxml",),
+    ".ofn": ("ofn",),
+    ".omn": ("omn",),
+}
+
+_RDF_NS = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+_OWL_NS = "http://www.w3.org/2002/07/owl#"
+_RDF_TYPE = ox.NamedNode(_RDF_NS + "type")
+_OWL_ONTOLOGY = ox.NamedNode(_OWL_NS + "Ontology")
+_OWL_IMPORTS = ox.NamedNode(_OWL_NS + "imports")
+
+_HEAD = 16 * 1024
+_BOM = b"\xef\xbb\xbf"
+_MAGIC = {
+    b"\x1f\x8b": "gzip-compressed",
+    b"PK\x03\x04": "a ZIP archive",
+    b"BZh": "bzip2-compressed",
+    b"\xfd7zXZ\x00": "xz-compressed",
+    b"%PDF": "a PDF document",
+}
+
+
+@dataclass(frozen=True)
+class Loaded:
+    """An ontology file read into RDF triples, with what it says about itself."""
+
+    format: str
+    triples: list[ox.Triple]
+    ontology_iri: str | None = None
+    imports: list[str] = field(default_factory=list)
+    prefixes: dict[str, str] = field(default_factory=dict)
+
+
+def detect_format(data: bytes, *, filename: str | None = None) -> str:
+    """The syntax the file is most likely in, by content first and file name second."""
+    _refuse_non_text(data)
+    return _candidates(data, filename)[0]
+
+
+def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
+    """Parse an ontology file in any syntax of FORMATS, refusing unsafe input, fetching nothing."""
+    if data.startswith(_BOM):
+        data = data[len(_BOM):]
+    _refuse_non_text(data)
+    _check_utf8(data)
+    candidates = _candidates(data, filename)
+    if candidates[0] in ("rdfxml", "owlxml"):
+        try:
+            data = _prepare_xml(data)
+        except (UnsafeInputError, OntologyParseError) as exc:
+            exc.fields["format"] = candidates[0]
+            raise
+        _check_xml(data, candidates[0])
+    errors: list[OntologyParseError] = []
+    for fmt in candidates:
+        try:
+            triples, prefixes = _parse(fmt, data)
+        except OntologyParseError as exc:
+            errors.append(exc)
+            continue
+        if not triples:
+            raise OntologyParseError(
+                f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
+            )
+        return _loaded(fmt, triples, prefixes)
+    first = errors[0]
+    message = first.message
+    if len(candidates) > 1:
+        message += " It does not parse as " + " or ".join(FORMATS[f] for f in candidates[1:]) + " either."
+    raise OntologyParseError(message, **{**first.fields, "tried": list(candidates)})
+
+
+# ---- recognising the syntax
+
+
+def _refuse_non_text(data: bytes) -> None:
+    """Refuse empty, binary, compressed and UTF-16 input before anything looks further."""
+    if not data.strip():
+        raise OntologyParseError("The file is empty; there is no ontology in it.", format=None)
+    head = data[:_HEAD]
+    for magic, what in _MAGIC.items():
+        if head.startswith(magic):
+            raise UnsupportedFormatError(f"The file is {what}, not an ontology; unpack it and upload the ontology file.")
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(head) > 8 and head[1::2].count(0) > len(head) // 4):
+        raise UnsupportedFormatError("The file is UTF-16 text; save it as UTF-8 and upload it again.")
+    if b"\x00" in head:
+        raise UnsupportedFormatError("The file is binary, not an ontology in a text syntax.")
+
+
+def _check_utf8(data: bytes) -> None:
+    """Refuse text that is not UTF-8, saying where."""
+    if data.isascii():
+        return
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UnsupportedFormatError(
+            f"The file is not UTF-8 text: byte 0x{data[exc.start]:02X} on line {line} is not UTF-8; "
+            "save the file as UTF-8 and upload it again.",
+            line=line,
+        ) from None
+
+
+def _candidates(data: bytes, filename: str | None) -> list[str]:
+    """The syntaxes to try, best guess first."""
+    by_name = _EXTENSIONS.get(PurePosixPath((filename or "").replace("\\", "/")).suffix.lower(), ())
+    guess = _sniff(data)
+    if guess:
+        family = list(_FAMILY[guess])
+        preferred = [f for f in by_name if f in family and f != "ntriples"]
+        if preferred:
+            family.remove(preferred[0])
+            family.insert(0, preferred[0])
+        return family
+    if by_name:
+        return list(dict.fromkeys(f for fmt in by_name for f in _FAMILY[fmt]))
+    raise UnsupportedFormatError(
+        "The file is in none of the syntaxes this tool reads ("
+        + ", ".join(FORMATS.values())
+        + "), and its name gives no hint.",
+        formats=list(FORMATS),
+    )
+
+
+_COMMENT_LINES = re.compile(rb"(?:[ \t\r\n]+|#[^\n]*\n?)*")
+_XML_START = re.compile(r"<(?:\?xml|!--|!DOCTYPE|[A-Za-z_][\w.-]*(?::[A-Za-z_][\w.-]*)?(?:\s|/?>))", re.I)
+_OFN = re.compile(r"^[ \t]*(?:Prefix|Ontology)\s*\(", re.M)
+_OMN = re.compile(
+    r"^[ \t]*(?:Prefix|Ontology|Class|ObjectProperty|DataProperty|AnnotationProperty|Individual|Datatype):(?:\s|$)", re.M
+)
+_TURTLE = re.compile(r"^[ \t]*(?:@prefix|@base)\b|^[ \t]*(?:PREFIX|BASE)\s", re.M | re.I)
+_N3 = re.compile(r"=>|<=|@forAll|@forSome|@keywords")
+_TRIG = re.compile(r"^[ \t]*(?:GRAPH\s+)?(?:<[^>\s]*>|[\w.-]*:[\w.-]*|_:\S+)?\s*\{", re.M | re.I)
+_NTRIPLES = re.compile(r'(?:<[^>\s]*>|_:\S+)[ \t]+<[^>\s]*>[ \t]+(?:<[^>\s]*>|_:\S+|")')
+_TURTLE_START = re.compile(r"(?:<[^>\s]*>|_:\S+|[A-Za-z][\w.-]*:\S|\[|\()")
+
+
+def _sniff(data: bytes) -> str | None:
+    """The syntax the first kilobytes of the file look like, or None."""
+    if data.startswith(_BOM):
+        data = data[len(_BOM):]
+    start = _COMMENT_LINES.match(data, 0, 256 * 1024).end()
+    text = data[start:start + _HEAD].decode("utf-8", "replace")
+    if _NTRIPLES.match(text):
+        return "ntriples"
+    if _XML_START.match(text):
+        return _sniff_xml(data[:start + _HEAD].decode("utf-8", "replace"))
+    if text.startswith("{"):
+        return "jsonld" if re.match(r"\{\s*(?:\"|\}|$)", text) else "trig"
+    if text.startswith("[") and re.match(r"\[\s*(?:\{|\"|\]|$)", text):
+        return "jsonld"
+    if _OFN.search(text):
+        return "ofn"
+    if _OMN.search(text):
+        return "omn"
+    if _TURTLE.search(text) or _TURTLE_START.match(text):
+        if _N3.search(text):
+            return "n3"
+        return "trig" if _TRIG.search(text) else "turtle"
+    return None
+
+
+def _sniff_xml(head: str) -> str:
+    """RDF/XML or OWL/XML, from the root element; other XML is refused."""
+    head = re.sub(r"<!--.*?-->", "", head, flags=re.S)
+    body = re.sub(r"<!DOCTYPE(?:[^\[>]|\[.*?\])*>", "", head, count=1, flags=re.S)
+    root = re.search(r"<([A-Za-z_][\w.:-]*)([^>]*)", re.sub(r"<\?.*?\?>", "", body, flags=re.S))
+    doctype = re.search(r"<!DOCTYPE\s+([^\s\[>]+)", head)
+    name = root.group(1) if root else (doctype.group(1) if doctype else "")
+    attributes = root.group(2) if root else ""
+    if name.lower() == "html" or (doctype and doctype.group(1).lower() == "html"):
+        raise UnsupportedFormatError("The file is an HTML page, not an ontology; upload the ontology file itself.")
+    if name.split(":")[-1] == "Ontology" and "rdf:about" not in attributes:
+        return "owlxml"
+    if _RDF_NS in head or name.endswith(":RDF") or name == "RDF":
+        return "rdfxml"
+    if _OWL_NS in head:
+        return "owlxml"
+    raise UnsupportedFormatError(
+        f"The file is XML with the root element <{name}>, neither RDF/XML nor OWL/XML.", format="xml"
+    )
+
+
+# ---- XML: the DOCTYPE, entities, well-formedness, depth
+
+
+_WS = b" \t\r\n"
+_XML_NAME = rb"[A-Za-z_:\x80-\xff][-A-Za-z0-9._:\x80-\xff]*"
+_CHAR_REF = re.compile(rb"&#(?:x([0-9A-Fa-f]+)|([0-9]+));")
+_ENTITY_REF = re.compile(rb"&(" + _XML_NAME + rb");")
+_PREDEFINED = {b"amp", b"lt", b"gt", b"quot", b"apos"}
+
+
+def _line(data: bytes, pos: int) -> int:
+    return data.count(b"\n", 0, pos) + 1
+
+
+def _prepare_xml(data: bytes) -> bytes:
+    """The document with its DOCTYPE checked, removed and its internal entities expanded in place."""
+    found = _find_doctype(data)
+    if found is None:
+        return data
+    start, end, entities = found
+    blank = b"\n" * data.count(b"\n", start, end)
+    if not entities:
+        return data[:start] + blank + data[end:]
+    expanded = _expand_entities(entities, data)
+    body = _substitute(data, end, expanded)
+    return data[:start] + blank + body
+
+
+def _skip_ws(data: bytes, pos: int) -> int:
+    while pos < len(data) and data[pos] in _WS:
+        pos += 1
+    return pos
+
+
+def _find_doctype(data: bytes) -> tuple[int, int, dict[bytes, tuple[bytes, int]]] | None:
+    """Where the DOCTYPE starts and ends, and its internal entities, refusing anything external."""
+    pos = len(_BOM) if data.startswith(_BOM) else 0
+    while True:
+        pos = _skip_ws(data, pos)
+        if data.startswith(b"<?", pos):
+            pos = _after(data, b"?>", pos, "processing instruction")
+        elif data.startswith(b"<!--", pos):
+            pos = _after(data, b"-->", pos, "comment")
+        elif data.startswith(b"<!DOCTYPE", pos):
+            break
+        else:
+            return None
+    start = pos
+    pos = _skip_ws(data, pos + len(b"<!DOCTYPE"))
+    name = re.compile(_XML_NAME).match(data, pos)
+    if not name:
+        raise _xml_error("The DOCTYPE has no root element name", data, pos)
+    pos = _skip_ws(data, name.end())
+    external = re.compile(rb"(SYSTEM|PUBLIC)\b").match(data, pos)
+    if external:
+        literal = re.compile(rb"""(?:\s+("[^"]*"|'[^']*'))+""").match(data, external.end())
+        where = literal.group(0).split()[-1].decode("utf-8", "replace") if literal else "somewhere"
+        raise UnsafeInputError(
+            f"The file asks for an external DTD ({where}); external DTDs are never fetched, so remove "
+            "the SYSTEM or PUBLIC part of its DOCTYPE.",
+            format="xml", reason="external_dtd", line=_line(data, pos),
+        )
+    entities: dict[bytes, tuple[bytes, int]] = {}
+    if data.startswith(b"[", pos):
+        pos = _internal_subset(data, pos + 1, entities)
+        pos = _skip_ws(data, pos)
+    if not data.startswith(b">", pos):
+        raise _xml_error("The DOCTYPE is not closed with '>'", data, pos)
+    return start, pos + 1, entities
+
+
+def _after(data: bytes, marker: bytes, pos: int, what: str) -> int:
+    end = data.find(marker, pos)
+    if end < 0:
+        raise _xml_error(f"A {what} is never closed", data, pos)
+    return end + len(marker)
+
+
+def _xml_error(what: str, data: bytes, pos: int) -> OntologyParseError:
+    line = _line(data, pos)
+    return OntologyParseError(f"{what} (line {line}).", format="xml", line=line)
+
+
+def _internal_subset(data: bytes, pos: int, entities: dict[bytes, tuple[bytes, int]]) -> int:
+    """Read the declarations between '[' and ']', keeping internal general entities; refuse the rest."""
+    decl = re.compile(rb"""<!(ENTITY|ELEMENT|ATTLIST|NOTATION)\b((?:[^>"']|"[^"]*"|'[^']*')*)>""")
+    entity = re.compile(rb"\s+(" + _XML_NAME + rb""")\s+(?:("[^"]*"|'[^']*')|(SYSTEM|PUBLIC)\b(.*))\s*$""", re.S)
+    while True:
+        pos = _skip_ws(data, pos)
+        if pos >= len(data):
+            raise _xml_error("The DOCTYPE's internal subset is never closed with ']'", data, pos)
+        if data.startswith(b"]", pos):
+            return pos + 1
+        if data.startswith(b"%", pos):
+            raise _parameter_entity(data, pos)
+        if data.startswith(b"<!--", pos):
+            pos = _after(data, b"-->", pos, "comment")
+            continue
+        if data.startswith(b"<?", pos):
+            pos = _after(data, b"?>", pos, "processing instruction")
+            continue
+        m = decl.match(data, pos)
+        if not m:
+            raise _xml_error("The DOCTYPE holds something that is not a declaration", data, pos)
+        if m.group(1) == b"ENTITY":
+            if re.match(rb"\s+%", m.group(2)):
+                raise _parameter_entity(data, pos)
+            e = entity.match(m.group(2))
+            if not e:
+                raise _xml_error("An ENTITY declaration does not parse", data, pos)
+            name = e.group(1)
+            if e.group(3):
+                where = (e.group(4).split() or [b"?"])[-1].decode("utf-8", "replace")
+                raise UnsafeInputError(
+                    f"The file declares the external entity '{name.decode('utf-8', 'replace')}' ({where}); "
+                    "external entities are never read, from disk or network.",
+                    format="xml", reason="external_entity", entity=name.decode("utf-8", "replace"),
+                    line=_line(data, pos),
+                )
+            value = e.group(2)[1:-1]
+            if b"%" in value and re.search(rb"%" + _XML_NAME + rb";", value):
+                raise _parameter_entity(data, pos)
+            entities.setdefault(name, (value, pos))
+        pos = m.end()
+
+
+def _parameter_entity(data: bytes, pos: int) -> UnsafeInputError:
+    return UnsafeInputError(
+        "The file uses parameter entities ('%name;') in its DOCTYPE; they are refused, as they serve "
+        "to build DTDs from pieces, often fetched from elsewhere.",
+        format="xml", reason="parameter_entity", line=_line(data, pos),
+    )
+
+
+def _bomb(name: bytes, why: str, line: int) -> UnsafeInputError:
+    return UnsafeInputError(
+        f"The entity '{name.decode('utf-8', 'replace')}' {why}; entity expansion is refused beyond "
+        f"{MAX_ENTITY_BYTES // 1024} KB per entity, {MAX_ENTITIES_BYTES // 1024} KB for all of them "
+        f"and {MAX_ENTITY_NESTING} levels of references, the marks of an entity bomb.",
+        format="xml", reason="entity_expansion", entity=name.decode("utf-8", "replace"), line=line,
+    )
+
+
+def _expand_entities(entities: dict[bytes, tuple[bytes, int]], data: bytes) -> dict[bytes, bytes]:
+    """The replacement text of every internal entity, fully expanded, within the bounds."""
+    done: dict[bytes, bytes] = {}
+    total = 0
+
+    def expand(name: bytes, chain: tuple[bytes, ...]) -> bytes:
+        nonlocal total
+        if name in done:
+            return done[name]
+        value, pos = entities[name]
+        if name in chain:
+            raise _bomb(name, "refers to itself", _line(data, pos))
+        if len(chain) >= MAX_ENTITY_NESTING:
+            raise _bomb(name, f"nests references more than {MAX_ENTITY_NESTING} levels deep", _line(data, pos))
+        text = _CHAR_REF.sub(_char, value)
+        pieces, size, last = [], 0, 0
+        for m in _ENTITY_REF.finditer(text):
+            ref = m.group(1)
+            if ref in _PREDEFINED or ref not in entities:
+                continue
+            inner = expand(ref, chain + (name,))
+            pieces += [text[last:m.start()], inner]
+            size += m.start() - last + len(inner)
+            last = m.end()
+            if size > MAX_ENTITY_BYTES:
+                raise _bomb(name, f"expands to more than {MAX_ENTITY_BYTES // 1024} KB", _line(data, pos))
+        pieces.append(text[last:])
+        result = b"".join(pieces)
+        if len(result) > MAX_ENTITY_BYTES:
+            raise _bomb(name, f"expands to more than {MAX_ENTITY_BYTES // 1024} KB", _line(data, pos))
+        total += len(result)
+        if total > MAX_ENTITIES_BYTES:
+            raise _bomb(name, f"brings the entities to more than {MAX_ENTITIES_BYTES // 1024} KB", _line(data, pos))
+        done[name] = result
+        return result
+
+    for name in entities:
+        expand(name, ())
+    return done
+
+
+def _char(m: re.Match) -> bytes:
+    code = int(m.group(1), 16) if m.group(1) else int(m.group(2))
+    try:
+        return chr(code).encode("utf-8")
+    except (ValueError, UnicodeEncodeError):
+        return m.group(0)
+
+
+def _substitute(data: bytes, pos: int, expanded: dict[bytes, bytes]) -> bytes:
+    """The document from pos on with every reference to an internal entity replaced, bounded."""
+    names = b"|".join(re.escape(n) for n in sorted(expanded, key=len, reverse=True))
+    marks = re.compile(rb"<!--|<!\[CDATA\[|&(" + names + rb");")
+    budget = len(data) + MAX_ENTITIES_BYTES
+    pieces, last = [], pos
+    while True:
+        m = marks.search(data, pos)
+        if m is None:
+            break
+        if m.group(1) is None:
+            end = data.find(b"-->" if m.group(0) == b"<!--" else b"]]>", m.end())
+            if end < 0:
+                break
+            pos = end + 3
+            continue
+        value = expanded[m.group(1)]
+        budget -= len(value)
+        if budget < 0:
+            raise _bomb(
+                m.group(1), f"is referenced so often that the file would grow past {(len(data) + MAX_ENTITIES_BYTES) // 1024} KB",
+                _line(data, m.start()),
+            )
+        pieces += [data[last:m.start()], value]
+        pos = last = m.end()
+    pieces.append(data[last:])
+    return b"".join(pieces)
+
+
+class _Refused(Exception):
+    """Raised inside expat's callbacks to stop it."""
+
+
+def _check_xml(data: bytes, fmt: str) -> None:
+    """Well-formedness with a line number, and nesting within MAX_NESTING, before any RDF parser runs."""
+    parser = xml.parsers.expat.ParserCreate()
+    depth = 0
+
+    def start(name, attributes):
+        nonlocal depth
+        depth += 1
+        if depth > MAX_NESTING:
+            raise _Refused("nesting")
+
+    def end(name):
+        nonlocal depth
+        depth -= 1
+
+    def doctype(*args):
+        raise _Refused("doctype")
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.StartDoctypeDeclHandler = doctype
+    parser.EntityDeclHandler = doctype
+    try:
+        parser.Parse(data, True)
+    except _Refused as exc:
+        line = parser.CurrentLineNumber
+        if str(exc) == "nesting":
+            raise _too_deep(fmt, line) from None
+        raise UnsafeInputError(
+            f"The file has a DOCTYPE after other content (line {line}); it is refused.", format=fmt, line=line
+        ) from None
+    except xml.parsers.expat.ExpatError as exc:
+        what = xml.parsers.expat.ErrorString(exc.code)
+        raise OntologyParseError(
+            f"The {FORMATS[fmt]} file is not well-formed XML: {what} at line {exc.lineno}, column {exc.offset + 1}.",
+            format=fmt, line=exc.lineno, column=exc.offset + 1, tried=[fmt],
+        ) from None
+
+
+def _too_deep(fmt: str, line: int | None = None) -> UnsafeInputError:
+    where = f" (line {line})" if line else ""
+    fields = {"line": line} if line else {}
+    return UnsafeInputError(
+        f"The {FORMATS[fmt]} file nests deeper than {MAX_NESTING} levels{where}; such nesting is refused, "
+        "as it can crash or stall the parsers.",
+        format=fmt, reason="nesting", limit=MAX_NESTING, **fields,
+    )
+
+
+# ---- nesting of the text syntaxes
+
+_STRINGS = re.compile(rb'"(?:[^"\\]++|\\.)*+"')
+_STRINGS_IRIS_COMMENTS = re.compile(rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|#[^\n]*+')
+_BRACKETS = {b"()": bytes(b for b in range(256) if b not in b"()"), b"{}[]": bytes(b for b in range(256) if b not in b"{}[]")}
+_STEP = np.zeros(256, dtype=np.int8)
+_STEP[list(b"({[")] = 1
+_STEP[list(b")}]")] = -1
+
+
+def _bracket_depth(data: bytes, brackets: bytes, strip: re.Pattern = _STRINGS_IRIS_COMMENTS) -> int:
+    """The deepest nesting of brackets outside strings, IRIs and comments."""
+    only = strip.sub(b"", data).translate(None, _BRACKETS[brackets])
+    if not only:
+        return 0
+    return int(np.cumsum(_STEP[np.frombuffer(only, dtype=np.uint8)], dtype=np.int32).max())
+
+
+_OMN_TOKENS = re.compile(rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|[(),]|\b(?:some|only|min|max|exactly|and|or)\b|[A-Za-z]+:(?=\s)')
+
+
+def _manchester_depth(data: bytes) -> int:
+    """The deepest nesting of a Manchester file: brackets plus chains like 'p some q some C'."""
+    chains = [0]
+    depth = deepest = 0
+    for m in _OMN_TOKENS.finditer(data):
+        token = m.group()
+        if token == b"(":
+            chains.append(0)
+            depth += 1
+        elif token == b")":
+            if len(chains) > 1:
+                depth -= 1 + chains.pop()
+        elif token in (b",", b"and", b"or") or token.endswith(b":"):
+            depth -= chains[-1]
+            chains[-1] = 0
+        elif token[0] not in b'"<':
+            chains[-1] += 1
+            depth += 1
+        deepest = max(deepest, depth)
+        if deepest > MAX_NESTING:
+            break
+    return deepest
+
+
+# ---- parsing
+
+
+def _parse(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
+    """The triples and prefixes of the file read as fmt; OntologyParseError when it does not parse."""
+    if fmt in _HORNED:
+        return _parse_owl(fmt, data)
+    if fmt == "jsonld" and _bracket_depth(data, b"{}[]", _STRINGS) > MAX_NESTING:
+        raise _too_deep(fmt)
+    parser = ox.parse(input=data, format=_RDF_FORMATS[fmt], base_iri=BASE_IRI)
+    try:
+        if fmt == "n3":  # N3 formulas are quoted, not asserted
+            triples = [q.triple for q in parser if q.graph_name == ox.DefaultGraph()]
+        else:
+            triples = [q.triple for q in parser]
+    except SyntaxError as exc:
+        message = re.sub(r"\s*\(line \d+\)$", "", str(exc))
+        if "LoadDocumentCallback" in message or "remote context" in message:
+            raise UnsafeInputError(
+                "The JSON-LD file refers to a remote @context; remote contexts are never fetched, so put "
+                "the context in the file.",
+                format=fmt, reason="remote_context",
+            ) from None
+        fields = {"line": exc.lineno} if exc.lineno else {}
+        if exc.offset:
+            fields["column"] = exc.offset
+        raise OntologyParseError(f"The {FORMATS[fmt]} file does not parse: {message}.", format=fmt, **fields) from None
+    except (ValueError, OSError) as exc:
+        raise OntologyParseError(f"The {FORMATS[fmt]} file does not parse: {exc}.", format=fmt) from None
+    prefixes = dict(parser.prefixes) if fmt != "rdfxml" else _xml_prefixes(data)
+    return triples, prefixes
+
+
+def _xml_prefixes(data: bytes) -> dict[str, str]:
+    """The namespace prefixes declared in the first kilobytes of an XML file."""
+    head = data[:_HEAD].decode("utf-8", "replace")
+    return {m.group(1) or "": m.group(2) for m in re.finditer(r"""xmlns(?::([\w.-]+))?\s*=\s*["']([^"']*)["']""", head)}
+
+
+def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
+    """An OWL/XML, functional or Manchester file read by py-horned-owl, turned into RDF triples."""
+    if fmt == "ofn":
+        depth = _bracket_depth(data, b"()")
+    elif fmt == "omn":
+        depth = _manchester_depth(data)
+    else:
+        depth = 0  # OWL/XML was measured by expat already
+    if depth > MAX_NESTING:
+        raise _too_deep(fmt)
+    text = data.decode("utf-8")
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    try:
+        ontology = pyhornedowl.open_ontology_from_string(text, _HORNED[fmt])
+        rdf = ontology.save_to_string("rdf")
+        prefixes = {k: v for k, v in dict(ontology.prefix_mapping).items() if isinstance(v, str)}
+    except BaseException as exc:  # py-horned-owl's Rust panics arrive as BaseException
+        if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
+            raise
+        raise _horned_error(fmt, exc, len(data)) from None
+    try:
+        triples = [q.triple for q in ox.parse(input=rdf.encode("utf-8"), format=ox.RdfFormat.RDF_XML)]
+    except SyntaxError as exc:
+        raise OntologyParseError(
+            f"The {FORMATS[fmt]} file was read, but its RDF translation does not parse: {exc}.", format=fmt
+        ) from None
+    return triples, prefixes
+
+
+def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError:
+    """py-horned-owl's debug-formatted error as a sentence with line and column where it gives them."""
+    raw = str(exc)
+    fields: dict = {}
+    where = ""
+    position = re.search(r"line_col: Pos\(\((\d+), (\d+)\)\)", raw)
+    if position:
+        fields = {"line": int(position.group(1)), "column": int(position.group(2))}
+        where = f" at line {fields['line']}, column {fields['column']}"
+    offset = re.search(r"location: Pos\((\d+)\)", raw)
+    expected = re.search(r"positives: \[([^\]]*)\]", raw)
+    found = re.search(r'line: "((?:[^"\\]|\\.)*)"', raw)
+    if offset and int(offset.group(1)) >= size - 1:
+        detail = "the file ends in the middle of an axiom"
+    elif expected and expected.group(1).strip():
+        names = ["the rest of an IRI" if n.startswith("RFC3987") else n for n in expected.group(1).split(", ")]
+        detail = "expected " + " or ".join(dict.fromkeys(names[:6]))
+    else:
+        detail = re.sub(r"^Failed to open ontology:\s*", "", raw)[:200]
+    if found:
+        detail += ", in: " + found.group(1).replace('\\"', '"').strip()[:120]
+    return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
+
+
+def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str]) -> Loaded:
+    """The Loaded record, with duplicates dropped and the ontology header read."""
+    triples = list(dict.fromkeys(triples))
+    ontology_iri = None
+    imports: list[str] = []
+    for t in triples:
+        if ontology_iri is None and t.predicate == _RDF_TYPE and t.object == _OWL_ONTOLOGY and isinstance(t.subject, ox.NamedNode):
+            ontology_iri = t.subject.value
+        elif t.predicate == _OWL_IMPORTS and isinstance(t.object, ox.NamedNode):
+            imports.append(t.object.value)
+    return Loaded(fmt, triples, ontology_iri, list(dict.fromkeys(imports)), prefixes)

@@ -1,0 +1,409 @@
+"""Loading ontologies: every syntax by content, the shared files, broken and hostile input refused fast."""
+
+from __future__ import annotations
+
+import dataclasses
+import http.server
+import threading
+import time
+
+import pyhornedowl
+import pyoxigraph as ox
+import pytest
+
+from backend.errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from backend.knowledge import DEFAULT_ONTOLOGY
+from backend.ontologies.loading import FORMATS, MAX_NESTING, Loaded, detect_format, load_bytes
+from conftest import shared_path
+
+OWL_CLASS = ox.NamedNode("http://www.w3.org/2002/07/owl#Class")
+RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")
+RDF_HEAD = '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">'
+PREFIXES = {"owl": "http://www.w3.org/2002/07/owl#", "rdfs": "http://www.w3.org/2000/01/rdf-schema#",
+            "mix": "http://www.ease-crc.org/ont/mixing#"}
+
+
+def named_classes(triples) -> set[str]:
+    return {t.subject.value for t in triples
+            if t.predicate == RDF_TYPE and t.object == OWL_CLASS and isinstance(t.subject, ox.NamedNode)}
+
+
+def canonical(triples) -> set:
+    """The triples with blank nodes named by content, so two parses of one graph compare equal."""
+    dataset = ox.Dataset(ox.Quad(t.subject, t.predicate, t.object) for t in triples)
+    dataset.canonicalize(ox.CanonicalizationAlgorithm.UNSTABLE)
+    return {q.triple for q in dataset}
+
+
+def rdf_value(literal: str, head: str = "") -> bytes:
+    """A one-triple RDF/XML document with an optional prolog."""
+    return (f'<?xml version="1.0"?>{head}{RDF_HEAD}<rdf:Description rdf:about="http://x.org/s">'
+            f"<rdf:value>{literal}</rdf:value></rdf:Description></rdf:RDF>").encode()
+
+
+@pytest.fixture(scope="module")
+def mixing():
+    data = DEFAULT_ONTOLOGY.read_bytes()
+    return data, load_bytes(data, filename="mixing.owl")
+
+
+@pytest.fixture(scope="module")
+def syntaxes(mixing):
+    """The mixing ontology written in every syntax pyoxigraph and py-horned-owl can write."""
+    data, loaded = mixing
+    triples = loaded.triples
+    out = {
+        "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
+        "turtle": ox.serialize(triples, format=ox.RdfFormat.TURTLE, prefixes=PREFIXES),
+        "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
+        "n3": ox.serialize(triples, format=ox.RdfFormat.N3, prefixes=PREFIXES),
+        "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
+        "trig": ox.serialize([ox.Quad(t.subject, t.predicate, t.object, ox.NamedNode("http://x.org/g")) for t in triples],
+                             format=ox.RdfFormat.TRIG, prefixes=PREFIXES),
+    }
+    ontology = pyhornedowl.open_ontology_from_string(data.decode(), "rdf")
+    for fmt, name in (("owlxml", "owx"), ("ofn", "ofn"), ("omn", "omn")):
+        out[fmt] = ontology.save_to_string(name).encode()
+    return out
+
+
+EXTENSION = {"rdfxml": "rdf", "turtle": "ttl", "ntriples": "nt", "n3": "n3", "jsonld": "jsonld", "trig": "trig",
+             "owlxml": "owx", "ofn": "ofn", "omn": "omn"}
+
+
+class CountingServer:
+    """An HTTP server on localhost that answers 404 and counts every request it gets."""
+
+    def __init__(self) -> None:
+        self.hits: list[str] = []
+        hits = self.hits
+
+        class Handler(http.server.BaseHTTPRequestHandler):
+            def do_GET(self):
+                hits.append(self.path)
+                self.send_error(404)
+
+            def log_message(self, *args):
+                pass
+
+        self.httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
+        threading.Thread(target=self.httpd.serve_forever, daemon=True).start()
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = CountingServer()
+    yield s
+    s.httpd.shutdown()
+
+
+def test_formats_are_the_nine_syntaxes():
+    assert set(FORMATS) == {"rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig", "owlxml", "ofn", "omn"}
+
+
+@pytest.mark.parametrize("name, fmt, min_classes", [
+    ("SOMA-HOME.owl", "ofn", 500),
+    ("DUL.owl", "ofn", 70),
+    ("general_import.owl", "ofn", 2000),
+    ("foodon_siren.owl", "rdfxml", 500),
+    ("food_cutting.owl", "rdfxml", 100),
+    ("reference/mixing-original.owl", "rdfxml", 50),
+])
+def test_every_shared_ontology_loads_in_its_syntax(name, fmt, min_classes):
+    loaded = load_bytes(shared_path("ontologies", *name.split("/")).read_bytes(), filename=name.split("/")[-1])
+    assert loaded.format == fmt
+    assert len(loaded.triples) > 1000
+    assert len(named_classes(loaded.triples)) >= min_classes
+    assert loaded.ontology_iri and loaded.ontology_iri.startswith("http")
+
+
+def test_foodon_siren_internal_entities_are_expanded():
+    loaded = load_bytes(shared_path("ontologies", "foodon_siren.owl").read_bytes())
+    iris = {t.subject.value for t in loaded.triples if isinstance(t.subject, ox.NamedNode)}
+    assert any(iri.startswith("http://purl.obolibrary.org/obo/FOODON_") for iri in iris)
+    assert not any("&obo;" in iri for iri in iris)
+
+
+def test_loaded_is_a_frozen_record_of_a_materialised_list(mixing):
+    _, loaded = mixing
+    assert isinstance(loaded, Loaded) and isinstance(loaded.triples, list)
+    assert all(isinstance(t, ox.Triple) for t in loaded.triples[:10])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        loaded.format = "turtle"
+    assert loaded.ontology_iri == "http://www.ease-crc.org/ont/mixing"
+
+
+@pytest.mark.parametrize("fmt", ["rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig"])
+def test_every_rdf_syntax_of_one_ontology_gives_the_same_triples(fmt, syntaxes, mixing):
+    loaded = load_bytes(syntaxes[fmt], filename=f"mixing.{EXTENSION[fmt]}")
+    assert loaded.format == fmt
+    assert len(loaded.triples) == len(mixing[1].triples)
+    assert canonical(loaded.triples) == canonical(mixing[1].triples)
+
+
+@pytest.mark.parametrize("fmt", ["owlxml", "ofn", "omn"])
+def test_every_owl_syntax_of_one_ontology_gives_the_same_classes(fmt, syntaxes, mixing):
+    loaded = load_bytes(syntaxes[fmt], filename=f"mixing.{EXTENSION[fmt]}")
+    assert loaded.format == fmt
+    assert named_classes(loaded.triples) == named_classes(mixing[1].triples)
+    assert loaded.ontology_iri == "http://www.ease-crc.org/ont/mixing"
+
+
+def test_the_owl_syntaxes_agree_triple_for_triple(syntaxes):
+    results = [canonical(load_bytes(syntaxes[fmt]).triples) for fmt in ("owlxml", "ofn", "omn")]
+    assert results[0] == results[1] == results[2]
+
+
+@pytest.mark.parametrize("fmt", list(EXTENSION))
+def test_content_wins_over_a_misleading_extension(fmt, syntaxes):
+    wrong = {"rdfxml": "x.ttl", "owlxml": "x.json", "ofn": "x.ttl", "omn": "x.rdf", "jsonld": "x.owl"}.get(fmt, "x.owl")
+    # pyoxigraph writes N3 as plain Turtle, which is what the content then says it is
+    expected = "turtle" if fmt == "n3" else fmt
+    assert detect_format(syntaxes[fmt], filename=wrong) == expected
+    assert load_bytes(syntaxes[fmt], filename=wrong).format == expected
+
+
+def test_detect_format_recognises_each_syntax_without_a_name(syntaxes):
+    for fmt, data in syntaxes.items():
+        assert detect_format(data) == ("turtle" if fmt == "n3" else fmt)
+    assert detect_format(b"@prefix : <http://x.org/> .\n{ :a :b :c } => { :d :e :f } .\n") == "n3"
+    assert detect_format(b"Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nClass: :A\n") == "omn"
+
+
+def test_the_extension_decides_when_the_content_says_nothing():
+    data = b"\n<http://x.org/a> <http://x.org/b> [ <http://x.org/c> 1 ] .\n"
+    assert load_bytes(data, filename="a.ttl").format == "turtle"
+
+
+def test_a_wrong_first_guess_falls_back_to_the_family():
+    # the first graph block comes after the sniffed head, so it looks like Turtle but is TriG
+    filler = "".join(f"<http://x.org/s{i}> <http://x.org/p> {i} .\n" for i in range(700))
+    data = ("@prefix : <http://x.org/> .\n" + filler + ":g { :a :b :c }\n").encode()
+    assert detect_format(data) == "turtle"
+    loaded = load_bytes(data)
+    assert loaded.format == "trig"
+    assert len(loaded.triples) == 701
+
+
+@pytest.mark.parametrize("fmt", list(EXTENSION))
+def test_a_truncated_file_is_a_parse_error_with_format_and_message(fmt, syntaxes):
+    data = syntaxes[fmt]
+    cut = data.index(b"http://", len(data) // 2) + 9  # in the middle of an IRI
+    with pytest.raises(OntologyParseError) as caught:
+        load_bytes(data[:cut], filename=f"x.{EXTENSION[fmt]}")
+    error = caught.value
+    assert error.status == 422
+    assert error.fields["format"] == fmt and fmt in error.fields["tried"]
+    assert FORMATS[fmt] in error.message and len(error.message) > 30
+    if fmt != "jsonld":  # JSON-LD from pyoxigraph is one line
+        assert error.fields["line"] > 1
+
+
+def test_parse_errors_name_the_line():
+    data = b"@prefix : <http://x.org/> .\n:a :b :c .\n:a :b .\n"
+    with pytest.raises(OntologyParseError) as caught:
+        load_bytes(data)
+    assert caught.value.fields["line"] == 3 and "line 3" in caught.value.message
+
+
+@pytest.mark.parametrize("data, expected", [
+    (bytes(range(256)) * 8, "binary"),
+    (b"\x1f\x8b\x08\x00" + bytes(200), "gzip"),
+    ("@prefix : <http://x.org/> . :a :b \"caf\xe9\" .".encode("latin-1"), "not UTF-8"),
+    ("@prefix : <http://x.org/> . :a :b :c .".encode("utf-16"), "UTF-16"),
+    (b"Dear reader, this is a letter and not an ontology.\n", "none of the syntaxes"),
+    (b"<!DOCTYPE html><html><body>Not found</body></html>", "HTML"),
+    (b"<?xml version='1.0'?><note><to>you</to></note>", "neither RDF/XML nor OWL/XML"),
+])
+def test_what_is_not_an_ontology_is_unsupported(data, expected):
+    with pytest.raises(UnsupportedFormatError) as caught:
+        load_bytes(data)
+    assert caught.value.status == 415
+    assert expected in caught.value.message
+
+
+@pytest.mark.parametrize("data", [b"", b"  \n\t\n"])
+def test_an_empty_file_is_refused_plainly(data):
+    with pytest.raises(OntologyParseError, match="empty"):
+        load_bytes(data, filename="x.owl")
+
+
+@pytest.mark.parametrize("data", [
+    b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n# nothing else\n",
+    RDF_HEAD.encode() + b"</rdf:RDF>",
+    b'{"title": "not linked data"}',
+])
+def test_a_file_that_holds_nothing_says_so(data):
+    with pytest.raises(OntologyParseError, match="holds nothing"):
+        load_bytes(data, filename="x.json")
+
+
+def billion_laughs(use: str = "&lol9;") -> bytes:
+    entities = '<!ENTITY lol "lol">' + "".join(
+        f'<!ENTITY lol{i} "{("&lol" + ("" if i == 1 else str(i - 1)) + ";") * 10}">' for i in range(1, 10)
+    )
+    return rdf_value(use, f"<!DOCTYPE rdf:RDF [{entities}]>")
+
+
+def test_the_billion_laughs_are_refused_at_once():
+    data = billion_laughs()
+    assert len(data) < 1200
+    start = time.perf_counter()
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(data, filename="laughs.owl")
+    assert time.perf_counter() - start < 0.1
+    assert caught.value.fields["reason"] == "entity_expansion"
+    assert "entity" in caught.value.message and caught.value.fields["format"] == "rdfxml"
+
+
+def test_many_references_to_one_large_entity_are_refused():
+    data = rdf_value("&big;" * 200, f'<!DOCTYPE rdf:RDF [<!ENTITY big "{"x" * 60000}">]>')
+    with pytest.raises(UnsafeInputError, match="referenced so often"):
+        load_bytes(data)
+
+
+def test_entity_cycles_are_refused():
+    data = rdf_value("&a;", '<!DOCTYPE rdf:RDF [<!ENTITY a "x&b;"><!ENTITY b "y&a;">]>')
+    with pytest.raises(UnsafeInputError, match="refers to itself"):
+        load_bytes(data)
+
+
+def test_parameter_entities_are_refused():
+    data = rdf_value("x", '<!DOCTYPE rdf:RDF [<!ENTITY % p "<!ENTITY q \'x\'>"> %p;]>')
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(data)
+    assert caught.value.fields["reason"] == "parameter_entity"
+
+
+def test_small_nested_internal_entities_expand_like_xml_says():
+    data = rdf_value("&b;z &amp; &#38;", '<!DOCTYPE rdf:RDF [<!ENTITY a "http://x.org/"><!ENTITY b "&a;y#">]>')
+    (triple,) = load_bytes(data).triples
+    assert triple.object.value == "http://x.org/y#z & &"
+
+
+def test_references_in_cdata_stay_as_written():
+    data = rdf_value("<![CDATA[&a;]]>", '<!DOCTYPE rdf:RDF [<!ENTITY a "http://x.org/">]>')
+    (triple,) = load_bytes(data).triples
+    assert triple.object.value == "&a;"
+
+
+def test_an_external_entity_on_disk_is_refused_and_not_read(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET-CONTENT")
+    for target in ("file:///etc/passwd", secret.as_uri()):
+        data = rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x SYSTEM "{target}">]>')
+        with pytest.raises(UnsafeInputError) as caught:
+            load_bytes(data)
+        assert caught.value.fields["reason"] == "external_entity"
+        assert target in caught.value.message
+        assert "TOP-SECRET" not in str(caught.value.to_dict()) and "root:" not in caught.value.message
+
+
+def test_external_entities_and_dtds_are_refused_and_never_fetched(server):
+    cases = [
+        ("external_entity", rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x SYSTEM "{server.url}/entity">]>')),
+        ("external_entity", rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x PUBLIC "-//X//EN" "{server.url}/public">]>')),
+        ("external_dtd", rdf_value("x", f'<!DOCTYPE rdf:RDF SYSTEM "{server.url}/x.dtd">')),
+        ("external_dtd", rdf_value("x", f'<!DOCTYPE rdf:RDF PUBLIC "-//X//DTD//EN" "{server.url}/y.dtd">')),
+        ("external_dtd", (f'<?xml version="1.0"?><!DOCTYPE Ontology SYSTEM "{server.url}/owl.dtd">'
+                          '<Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o"/>').encode()),
+    ]
+    for reason, data in cases:
+        start = time.perf_counter()
+        with pytest.raises(UnsafeInputError) as caught:
+            load_bytes(data)
+        assert caught.value.fields["reason"] == reason
+        assert time.perf_counter() - start < 0.05
+    assert server.hits == []
+
+
+def test_imports_are_listed_but_never_fetched(server):
+    target = f"{server.url}/imported.owl"
+    documents = {
+        "rdfxml": (f'{RDF_HEAD[:-1]} xmlns:owl="http://www.w3.org/2002/07/owl#"><owl:Ontology rdf:about="http://x.org/o">'
+                   f'<owl:imports rdf:resource="{target}"/></owl:Ontology></rdf:RDF>'),
+        "turtle": f"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n<http://x.org/o> a owl:Ontology ; owl:imports <{target}> .",
+        "jsonld": ('{"@id": "http://x.org/o", "@type": "http://www.w3.org/2002/07/owl#Ontology", '
+                   f'"http://www.w3.org/2002/07/owl#imports": {{"@id": "{target}"}}}}'),
+        "ofn": f"Prefix(:=<http://x.org/>)\nOntology(<http://x.org/o>\nImport(<{target}>)\nDeclaration(Class(:A))\n)",
+        "omn": f"Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nImport: <{target}>\nClass: :A\n",
+        "owlxml": ('<?xml version="1.0"?><Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o">'
+                   f'<Import>{target}</Import><Declaration><Class IRI="http://x.org/A"/></Declaration></Ontology>'),
+    }
+    for fmt, text in documents.items():
+        loaded = load_bytes(text.encode())
+        assert loaded.format == fmt
+        assert loaded.imports == [target] and loaded.ontology_iri == "http://x.org/o"
+    assert server.hits == []
+
+
+def test_soma_home_lists_its_import_and_loads_without_it():
+    loaded = load_bytes(shared_path("ontologies", "SOMA-HOME.owl").read_bytes(), filename="SOMA-HOME.owl")
+    assert loaded.imports == ["http://www.ease-crc.org/ont/SOMA-ALL.owl"]
+    assert loaded.ontology_iri == "http://www.ease-crc.org/ont/SOMA-HOME.owl"
+
+
+def test_a_remote_json_ld_context_is_refused_and_never_fetched(server):
+    data = f'{{"@context": "{server.url}/context.jsonld", "@id": "http://x.org/s", "p": 1}}'.encode()
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(data)
+    assert caught.value.fields["reason"] == "remote_context"
+    assert server.hits == []
+
+
+DEPTH = 5000  # far past MAX_NESTING, and deep enough to crash py-horned-owl without the check
+DEEP = {
+    "ofn": "Prefix(:=<http://x.org/>) Ontology(<http://x.org/o> SubClassOf(:A " + "ObjectIntersectionOf(:B " * DEPTH
+           + ":C" + ")" * DEPTH + "))",
+    "omn": "Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nObjectProperty: :p\nClass: :A\n SubClassOf: "
+           + ":p some " * DEPTH + ":C\n",
+    "owlxml": '<?xml version="1.0"?><Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o">'
+              '<SubClassOf><Class IRI="http://x.org/A"/>' + '<ObjectIntersectionOf><Class IRI="http://x.org/B"/>' * DEPTH
+              + '<Class IRI="http://x.org/C"/>' + "</ObjectIntersectionOf>" * DEPTH + "</SubClassOf></Ontology>",
+    "jsonld": '{"@id": "http://x.org/s", "http://x.org/p": ' + '{"http://x.org/p": ' * DEPTH + "1" + "}" * DEPTH + "}",
+    "rdfxml": RDF_HEAD[:-1] + ' xmlns:e="http://x.org/"><rdf:Description rdf:about="http://x.org/s">'
+              + "<e:p><rdf:Description>" * DEPTH + "<e:q>1</e:q>" + "</rdf:Description></e:p>" * DEPTH
+              + "</rdf:Description></rdf:RDF>",
+}
+
+
+@pytest.mark.parametrize("fmt", list(DEEP))
+def test_deep_nesting_is_refused_fast_instead_of_crashing(fmt):
+    start = time.perf_counter()
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(DEEP[fmt].encode())
+    assert time.perf_counter() - start < 0.5
+    assert caught.value.fields["reason"] == "nesting" and caught.value.fields["format"] == fmt
+    assert str(MAX_NESTING) in caught.value.message
+
+
+def test_nesting_within_the_limit_loads():
+    depth = MAX_NESTING // 2 - 2
+    text = ("Prefix(:=<http://x.org/>) Ontology(<http://x.org/o> SubClassOf(:A " + "ObjectIntersectionOf(:B " * depth
+            + ":C" + ")" * depth + "))")
+    assert load_bytes(text.encode()).format == "ofn"
+
+
+def test_relative_iris_resolve_against_a_base_that_is_never_fetched():
+    data = (RDF_HEAD + '<rdf:Description rdf:about="#a"><rdf:value>1</rdf:value></rdf:Description></rdf:RDF>').encode()
+    (triple,) = load_bytes(data).triples
+    assert triple.subject.value.endswith("#a") and ".invalid/" in triple.subject.value
+
+
+def test_prefixes_are_reported_where_the_parser_gives_them(syntaxes):
+    assert load_bytes(syntaxes["turtle"]).prefixes["mix"] == PREFIXES["mix"]
+    assert load_bytes(shared_path("ontologies", "DUL.owl").read_bytes()).prefixes["dc"] == "http://purl.org/dc/elements/1.1/"
+    assert "rdf" in load_bytes(DEFAULT_ONTOLOGY.read_bytes()).prefixes
+
+
+def test_a_utf8_byte_order_mark_is_accepted(syntaxes):
+    assert load_bytes(b"\xef\xbb\xbf" + syntaxes["turtle"]).format == "turtle"
+    assert load_bytes(b"\xef\xbb\xbf" + syntaxes["ofn"]).format == "ofn"
+
+
+def test_a_large_ontology_loads_quickly():
+    data = shared_path("ontologies", "general_import.owl").read_bytes()
+    start = time.perf_counter()
+    load_bytes(data)
+    assert time.perf_counter() - start < 2.0
