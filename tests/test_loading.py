@@ -111,7 +111,10 @@ def test_formats_are_the_nine_syntaxes():
     ("reference/mixing-original.owl", "rdfxml", 50),
 ])
 def test_every_shared_ontology_loads_in_its_syntax(name, fmt, min_classes):
-    loaded = load_bytes(shared_path("ontologies", *name.split("/")).read_bytes(), filename=name.split("/")[-1])
+    data = shared_path("ontologies", *name.split("/")).read_bytes()
+    start = time.perf_counter()
+    loaded = load_bytes(data, filename=name.split("/")[-1])
+    assert time.perf_counter() - start < 2.0
     assert loaded.format == fmt
     assert len(loaded.triples) > 1000
     assert len(named_classes(loaded.triples)) >= min_classes
@@ -400,10 +403,3 @@ def test_prefixes_are_reported_where_the_parser_gives_them(syntaxes):
 def test_a_utf8_byte_order_mark_is_accepted(syntaxes):
     assert load_bytes(b"\xef\xbb\xbf" + syntaxes["turtle"]).format == "turtle"
     assert load_bytes(b"\xef\xbb\xbf" + syntaxes["ofn"]).format == "ofn"
-
-
-def test_a_large_ontology_loads_quickly():
-    data = shared_path("ontologies", "general_import.owl").read_bytes()
-    start = time.perf_counter()
-    load_bytes(data)
-    assert time.perf_counter() - start < 2.0
