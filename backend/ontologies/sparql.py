@@ -290,7 +290,8 @@ class _Worker:
         except (EOFError, OSError):
             pass
         raise MixingError(
-            f"The SPARQL worker process did not start within {timeout_s:g} s (exit code {self.process.exitcode})."
+            f"The SPARQL worker process did not start within {timeout_s:g} s (exit code {self.process.exitcode}); "
+            "a main module that does work on import needs an if __name__ == '__main__' guard."
         )
 
     def ask(self, job: tuple, timeout_s: float) -> tuple:
@@ -398,6 +399,11 @@ class SparqlRunner:
     def _acquire(self) -> _Worker:
         with self._cond:
             while True:
+                while self._idle and not self._idle[-1].process.is_alive():
+                    # died while idle (killed from outside): not the next query's fault
+                    dead = self._idle.pop()
+                    self._all.discard(dead)
+                    dead.kill()
                 if self._idle:
                     return self._idle.pop()
                 if len(self._all) < self._size:
