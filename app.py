@@ -13,6 +13,7 @@ from flask.cli import with_appcontext
 import backend
 from backend.errors import MixingError
 from backend.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
+from backend.ontologies.sparql import SparqlRunner
 from backend.web import api_bp, pages_bp, register_error_handlers
 
 
@@ -23,6 +24,9 @@ def create_app(test_config: dict | None = None) -> Flask:
         ONTOLOGY=str(DEFAULT_ONTOLOGY),
         MAX_CONTENT_LENGTH=100 * 1024 * 1024,
         JSON_SORT_KEYS=False,
+        SPARQL_TIMEOUT_S=10.0,
+        SPARQL_MAX_ROWS=10_000,
+        SPARQL_MEMORY_MB=2048,
     )
     if test_config is None:
         app.config.from_pyfile("config.py", silent=True)
@@ -34,6 +38,7 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.json.ensure_ascii = False
 
     app.extensions["mixing_engine"] = backend.engine(Path(app.config["ONTOLOGY"]))
+    app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])
     register_error_handlers(app)
     app.register_blueprint(pages_bp)
     app.register_blueprint(api_bp)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 
 from flask import Blueprint, current_app, jsonify, request
 
-from ..errors import InvalidJSONError, RequestError
+from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError
 from ..knowledge import InferenceRequest
 from .openapi import openapi_document
 
@@ -46,3 +47,40 @@ def vocabulary():
 @bp.get("/openapi.json")
 def openapi():
     return jsonify(openapi_document())
+
+
+# ---- sparql
+
+_SPARQL_FIELDS = ("query", "timeout_s")
+
+
+def _sparql_request(body) -> tuple[str, float]:
+    """The query and its time limit from a decoded body; RequestError names the first thing wrong."""
+    if not isinstance(body, dict):
+        raise RequestError('The request body must be a JSON object such as {"query": "ASK { ?s ?p ?o }"}.')
+    unknown = sorted(set(body) - set(_SPARQL_FIELDS))
+    if unknown:
+        raise RequestError(f"Unknown field {unknown[0]!r}; the fields are {', '.join(_SPARQL_FIELDS)}.", field=unknown[0])
+    query = body.get("query")
+    if not isinstance(query, str) or not query.strip():
+        raise RequestError("The field 'query' must be a non-empty string with a SPARQL query.", field="query")
+    maximum = current_app.config["SPARQL_TIMEOUT_S"]
+    timeout_s = body.get("timeout_s", maximum)
+    number = isinstance(timeout_s, (int, float)) and not isinstance(timeout_s, bool) and math.isfinite(timeout_s)
+    if not number or not 0 < timeout_s <= maximum:
+        raise RequestError(
+            f"The field 'timeout_s' must be a number of seconds above 0 and at most {maximum:g}.",
+            field="timeout_s", maximum=maximum,
+        )
+    return query, float(timeout_s)
+
+
+@bp.post("/ontologies/<ontology_id>/sparql")
+def sparql(ontology_id: str):
+    query, timeout_s = _sparql_request(_json_body())
+    store = current_app.extensions.get("ontology_store")
+    if store is None:
+        raise OntologyNotFoundError(f"No ontology has the id {ontology_id!r}: this server keeps no ontologies.")
+    path = store.ntriples_path(ontology_id)
+    runner = current_app.extensions["sparql_runner"]
+    return jsonify(runner.run(path, query, timeout_s=timeout_s, max_rows=current_app.config["SPARQL_MAX_ROWS"]))

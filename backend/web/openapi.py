@@ -71,6 +71,15 @@ _ERROR = {
                 "signature": {"type": "array", "items": {"type": "string"}},
                 "supported": {"type": "array", "items": {"type": "array", "items": {"type": "string"}}},
                 "task": {"type": "string"},
+                "line": {"type": "integer", "minimum": 1},
+                "column": {"type": "integer", "minimum": 1},
+                "keyword": {"type": "string"},
+                "limit_s": {"type": "number"},
+                "limit_bytes": {"type": "integer"},
+                "limit_depth": {"type": "integer"},
+                "limit_mb": {"type": ["integer", "null"]},
+                "exit_code": {"type": ["integer", "null"]},
+                "maximum": {"type": "number"},
             },
         }
     },
@@ -86,6 +95,18 @@ _TERM = {
         "verb_forms": {"type": "array", "items": {"type": "string"}},
         "type": {"type": "string"},
         "dimensions": {"type": ["array", "null"], "items": {"type": "number"}},
+    },
+}
+
+_SPARQL_TERM = {
+    "type": "object",
+    "required": ["type", "value"],
+    "properties": {
+        "type": {"enum": ["uri", "literal", "bnode", "triple"]},
+        "value": {"type": ["string", "object"], "description": "A string; for a triple term, its subject, predicate and object."},
+        "xml:lang": {"type": "string"},
+        "its:dir": {"enum": ["ltr", "rtl"]},
+        "datatype": {"type": "string"},
     },
 }
 
@@ -126,6 +147,32 @@ _DOCUMENT = {
                         "description": "The vocabulary.",
                         "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Vocabulary"}}},
                     }
+                },
+            }
+        },
+        "/api/ontologies/{id}/sparql": {
+            "post": {
+                "operationId": "sparql",
+                "summary": "Run one read-only SPARQL query (ASK, SELECT, CONSTRUCT, DESCRIBE) on an ontology, with a time limit.",
+                "description": (
+                    "Updates and SERVICE are refused (400 query_refused), as are queries over 100 KB or nested over "
+                    "200 brackets deep. A query past its time limit is stopped (422 query_timeout); one that exhausts "
+                    "the worker's memory is stopped too (422 query_aborted)."
+                ),
+                "parameters": [{"name": "id", "in": "path", "required": True, "schema": {"type": "string"}, "description": "The ontology's id; the bundled one is mixing."}],
+                "requestBody": {
+                    "required": True,
+                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SparqlRequest"}}},
+                },
+                "responses": {
+                    "200": {
+                        "description": "The results as SPARQL 1.1 JSON.",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SparqlResults"}}},
+                    },
+                    "400": {"$ref": "#/components/responses/Error"},
+                    "404": {"$ref": "#/components/responses/Error"},
+                    "413": {"$ref": "#/components/responses/Error"},
+                    "422": {"$ref": "#/components/responses/Error"},
                 },
             }
         },
@@ -232,6 +279,53 @@ _DOCUMENT = {
                         },
                     },
                 },
+            },
+            "SparqlRequest": {
+                "type": "object",
+                "required": ["query"],
+                "additionalProperties": False,
+                "properties": {
+                    "query": {"type": "string", "minLength": 1, "description": "One query of at most 100 KB (UTF-8)."},
+                    "timeout_s": {
+                        "type": "number",
+                        "exclusiveMinimum": 0,
+                        "description": "The time limit in seconds; at most, and by default, the server's SPARQL_TIMEOUT_S (10).",
+                    },
+                },
+            },
+            "SparqlResults": {
+                "description": (
+                    "SPARQL 1.1 Query Results JSON. ASK gives head and boolean. SELECT gives head.vars and "
+                    "results.bindings. CONSTRUCT and DESCRIBE give the SELECT shape, one binding per triple over the "
+                    "variables subject, predicate and object. truncated is true when rows past the server's "
+                    "SPARQL_MAX_ROWS (10000) were cut."
+                ),
+                "oneOf": [
+                    {
+                        "type": "object",
+                        "required": ["head", "boolean"],
+                        "properties": {"head": {"type": "object", "maxProperties": 0}, "boolean": {"type": "boolean"}},
+                    },
+                    {
+                        "type": "object",
+                        "required": ["head", "results"],
+                        "properties": {
+                            "head": {
+                                "type": "object",
+                                "required": ["vars"],
+                                "properties": {"vars": {"type": "array", "items": {"type": "string"}}},
+                            },
+                            "results": {
+                                "type": "object",
+                                "required": ["bindings"],
+                                "properties": {
+                                    "bindings": {"type": "array", "items": {"type": "object", "additionalProperties": _SPARQL_TERM}},
+                                },
+                            },
+                            "truncated": {"const": True},
+                        },
+                    },
+                ],
             },
             "Error": _ERROR,
         },
