@@ -1,0 +1,358 @@
+"""Uploaded ontologies kept under one folder: unguessable ids, atomic writes, reload after a restart.
+
+    root/
+      <id>/source       the bytes as uploaded (the user's file name is metadata only, never a path)
+      <id>/data.nt      the parsed triples as N-Triples, for fast reading and for the SPARQL engine
+      <id>/meta.json    id, name, format, created, ontology_iri, imports, stats
+      mixing/           the bundled ontology's data.nt and meta.json, a cache rebuilt when its source changes
+      .tmp-*            an upload being written; renamed to <id>/ when complete, never listed
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import secrets
+import shutil
+import tempfile
+import threading
+import time
+import unicodedata
+from collections import OrderedDict
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pyoxigraph as ox
+
+from ..errors import OntologyLockedError, OntologyNotFoundError
+from ..knowledge.base import DEFAULT_ONTOLOGY
+from .loading import Loaded, load_bytes
+
+__all__ = ["OntologyStore", "Record"]
+
+BUNDLED_ID = "mixing"
+_ID = re.compile(r"[A-Za-z0-9_-]{22}")
+_TMP = ".tmp-"
+_STALE_TMP_S = 3600
+
+_OWL = "http://www.w3.org/2002/07/owl#"
+_RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")
+_KINDS = {
+    "classes": {_OWL + "Class", "http://www.w3.org/2000/01/rdf-schema#Class"},
+    "individuals": {_OWL + "NamedIndividual"},
+    "object_properties": {
+        _OWL + t
+        for t in ("ObjectProperty", "TransitiveProperty", "SymmetricProperty", "AsymmetricProperty",
+                  "ReflexiveProperty", "IrreflexiveProperty", "InverseFunctionalProperty")
+    },
+    "data_properties": {_OWL + "DatatypeProperty"},
+    "annotation_properties": {_OWL + "AnnotationProperty"},
+}
+_VOCABULARIES = (_OWL, "http://www.w3.org/1999/02/22-rdf-syntax-ns#", "http://www.w3.org/2000/01/rdf-schema#",
+                 "http://www.w3.org/2001/XMLSchema#", "http://www.w3.org/2003/11/swrl")
+
+
+@dataclass(frozen=True)
+class Record:
+    """What the store knows about one ontology, without its triples."""
+
+    id: str
+    name: str
+    format: str
+    created: str
+    ontology_iri: str | None = None
+    imports: tuple[str, ...] = ()
+    stats: dict[str, int] = field(default_factory=dict, hash=False)
+
+    def to_dict(self) -> dict:
+        return {
+            "id": self.id,
+            "name": self.name,
+            "format": self.format,
+            "stats": dict(self.stats),
+            "imports": list(self.imports),
+            "ontology_iri": self.ontology_iri,
+            "created": self.created,
+        }
+
+    @classmethod
+    def _from_meta(cls, meta: dict) -> Record:
+        return cls(
+            id=meta["id"], name=meta["name"], format=meta["format"], created=meta["created"],
+            ontology_iri=meta.get("ontology_iri"), imports=tuple(meta.get("imports", ())),
+            stats=dict(meta.get("stats", {})),
+        )
+
+
+class OntologyStore:
+    """The bundled mixing ontology and the uploads under root, safe for concurrent requests."""
+
+    def __init__(self, root: str | os.PathLike, *, bundled: str | os.PathLike = DEFAULT_ONTOLOGY, cache_size: int = 8) -> None:
+        self.root = Path(root)
+        self.bundled = Path(bundled)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self._cache: OrderedDict[str, tuple[ox.Triple, ...]] = OrderedDict()
+        self._cache_size = cache_size
+        self._lock = threading.Lock()
+        self._bundled_record: Record | None = None
+        self._bundled_version: tuple[int, int] | None = None
+        self._remove_stale_temporaries()
+
+    # ---- reading
+
+    def get(self, id: str) -> Record:
+        """The record of one ontology; OntologyNotFoundError for an unknown or malformed id."""
+        if id == BUNDLED_ID:
+            return self._bundled()
+        try:
+            meta = json.loads((self._folder(id) / "meta.json").read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise _not_found(id) from None
+        return Record._from_meta(meta)
+
+    def list(self, ids: Iterable[str] | None = None) -> list[Record]:
+        """The bundled ontology first, then the uploads (all, or those of ids that exist), oldest first."""
+        if ids is None:
+            names = [p.name for p in self.root.iterdir() if _ID.fullmatch(p.name)]
+        else:
+            names = [i for i in dict.fromkeys(ids) if isinstance(i, str) and _ID.fullmatch(i)]
+        records = []
+        for name in names:
+            try:
+                records.append(self.get(name))
+            except OntologyNotFoundError:
+                continue
+        records.sort(key=lambda r: (r.created, r.id))
+        return [self._bundled(), *records]
+
+    def triples(self, id: str) -> list[ox.Triple]:
+        """The ontology's triples, read from its data.nt and kept in a small LRU."""
+        path = self.ntriples_path(id)
+        key = f"{id}@{self.get(id).created}"
+        with self._lock:
+            hit = self._cache.get(key)
+            if hit is not None:
+                self._cache.move_to_end(key)
+                return list(hit)
+        try:
+            triples = tuple(q.triple for q in ox.parse(path=str(path), format=ox.RdfFormat.N_TRIPLES))
+        except FileNotFoundError:
+            raise _not_found(id) from None
+        with self._lock:
+            self._cache[key] = triples
+            while len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
+        return list(triples)
+
+    def ntriples_path(self, id: str) -> Path:
+        """The N-Triples file of the ontology, for engines that load files."""
+        if id == BUNDLED_ID:
+            self._bundled()
+            return self.root / BUNDLED_ID / "data.nt"
+        path = self._folder(id) / "data.nt"
+        if not path.is_file():
+            raise _not_found(id)
+        return path
+
+    def source_path(self, id: str) -> Path:
+        """The file as it was uploaded (for the bundled ontology, the project's own file)."""
+        if id == BUNDLED_ID:
+            return self.bundled
+        path = self._folder(id) / "source"
+        if not path.is_file():
+            raise _not_found(id)
+        return path
+
+    # ---- writing
+
+    def add(self, data: bytes, *, filename: str | None = None) -> Record:
+        """Parse and keep an upload under a new id; the loading module's errors for bad input."""
+        loaded = load_bytes(data, filename=filename)
+        while True:
+            id = secrets.token_urlsafe(16)
+            if not (self.root / id).exists():
+                break
+        meta = _meta(id, _display_name(filename), loaded, _now())
+        self._write_folder(id, {"source": data}, loaded.triples, meta)
+        return Record._from_meta(meta)
+
+    def delete(self, id: str) -> None:
+        """Remove an upload; the bundled ontology is locked."""
+        if id == BUNDLED_ID:
+            raise OntologyLockedError("The bundled mixing ontology cannot be deleted.", id=id)
+        folder = self._folder(id)
+        doomed = self.root / f"{_TMP}deleted-{id}-{secrets.token_hex(4)}"
+        try:
+            os.rename(folder, doomed)  # out of the listing in one step, then removed at leisure
+        except FileNotFoundError:
+            raise _not_found(id) from None
+        _fsync_dir(self.root)
+        shutil.rmtree(doomed, ignore_errors=True)
+        with self._lock:
+            for key in [k for k in self._cache if k.startswith(id + "@")]:
+                del self._cache[key]
+
+    # ---- inside
+
+    def _folder(self, id: str) -> Path:
+        """The folder of an upload id, after checking the id is one this store could have made."""
+        if not isinstance(id, str) or not _ID.fullmatch(id):
+            raise _not_found(id)
+        return self.root / id
+
+    def _bundled(self) -> Record:
+        """The bundled ontology's record, its data.nt cache rebuilt when its source changed."""
+        info = self.bundled.stat()
+        version = (info.st_mtime_ns, info.st_size)
+        with self._lock:
+            if self._bundled_record is not None and self._bundled_version == version:
+                return self._bundled_record
+        source = self.bundled.read_bytes()
+        digest = hashlib.sha256(source).hexdigest()
+        folder = self.root / BUNDLED_ID
+        try:
+            meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+            fresh = meta.get("source_sha256") == digest and (folder / "data.nt").is_file()
+        except (FileNotFoundError, ValueError):
+            fresh = False
+        if not fresh:
+            loaded = load_bytes(source, filename=self.bundled.name)
+            created = _iso(datetime.fromtimestamp(info.st_mtime, timezone.utc))
+            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created) | {"source_sha256": digest}
+            folder.mkdir(exist_ok=True)
+            _write_ntriples(folder / "data.nt", loaded.triples)
+            _write_atomic(folder / "meta.json", _json_bytes(meta))
+        record = Record._from_meta(meta)
+        with self._lock:
+            self._bundled_record, self._bundled_version = record, version
+        return record
+
+    def _write_folder(self, id: str, files: dict[str, bytes], triples: list[ox.Triple], meta: dict) -> None:
+        """Write every file of an upload in a temporary folder, then rename it into place."""
+        tmp = Path(tempfile.mkdtemp(prefix=_TMP, dir=self.root))
+        try:
+            for name, content in files.items():
+                _write_atomic(tmp / name, content)
+            _write_ntriples(tmp / "data.nt", triples)
+            _write_atomic(tmp / "meta.json", _json_bytes(meta))
+            _fsync_dir(tmp)
+            os.rename(tmp, self.root / id)
+            _fsync_dir(self.root)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+
+    def _remove_stale_temporaries(self) -> None:
+        """Clear what crashed writes and interrupted deletes left behind, once they are old."""
+        cutoff = time.time() - _STALE_TMP_S
+        for path in self.root.glob(_TMP + "*"):
+            try:
+                if path.stat().st_mtime < cutoff:
+                    shutil.rmtree(path, ignore_errors=True)
+            except FileNotFoundError:
+                continue
+
+
+def _display_name(filename: str | None) -> str:
+    """The user's file name made safe to show: its last part, printable, at most 200 characters."""
+    name = re.split(r"[\\/]", filename or "")[-1]
+    name = "".join(c for c in name if unicodedata.category(c)[0] != "C")
+    name = " ".join(name.split())[:200].strip()
+    return name if name and name not in {".", ".."} else "ontology"
+
+
+def _stats(triples: Iterable[ox.Triple]) -> dict[str, int]:
+    """Counts of triples and of named classes, individuals and properties by kind."""
+    named: dict[str, set[str]] = {kind: set() for kind in _KINDS}
+    typed: set[str] = set()
+    count = 0
+    for t in triples:
+        count += 1
+        if t.predicate != _RDF_TYPE or not isinstance(t.subject, ox.NamedNode) or not isinstance(t.object, ox.NamedNode):
+            continue
+        kind_of = t.object.value
+        for kind, types in _KINDS.items():
+            if kind_of in types:
+                named[kind].add(t.subject.value)
+                break
+        else:
+            if not kind_of.startswith(_VOCABULARIES):
+                typed.add(t.subject.value)  # an instance of a class of the ontology: an individual
+    named["individuals"] |= typed - set().union(*(v for k, v in named.items() if k != "individuals"))
+    return {"triples": count, **{kind: len(iris) for kind, iris in named.items()}}
+
+
+def _meta(id: str, name: str, loaded: Loaded, created: str) -> dict:
+    return {
+        "id": id,
+        "name": name,
+        "format": loaded.format,
+        "created": created,
+        "ontology_iri": loaded.ontology_iri,
+        "imports": list(loaded.imports),
+        "stats": _stats(loaded.triples),
+    }
+
+
+def _not_found(id) -> OntologyNotFoundError:
+    if isinstance(id, str) and len(id) <= 64 and id.isprintable():
+        return OntologyNotFoundError(f"No ontology has the id {id!r}.", id=id)
+    return OntologyNotFoundError("No ontology has that id.")
+
+
+def _now() -> str:
+    return _iso(datetime.now(timezone.utc))
+
+
+def _iso(moment: datetime) -> str:
+    return moment.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def _json_bytes(value) -> bytes:
+    return json.dumps(value, ensure_ascii=False, indent=1).encode("utf-8")
+
+
+def _write_atomic(path: Path, content: bytes) -> None:
+    """Write a file so that readers see the old content or the whole new one, never a part."""
+    fd, tmp = tempfile.mkstemp(prefix=_TMP, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(content)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_ntriples(path: Path, triples: list[ox.Triple]) -> None:
+    """Serialise triples as N-Triples into path, atomically."""
+    fd, tmp = tempfile.mkstemp(prefix=_TMP, dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _fsync_dir(path: Path) -> None:
+    """Make a rename inside the folder durable; a no-op where folders cannot be opened."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -1,0 +1,187 @@
+"""The ontology store: ids, atomic folders, the bundled mixing ontology, restarts, concurrency."""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+
+import pyoxigraph as ox
+import pytest
+
+from backend.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
+from backend.knowledge import DEFAULT_ONTOLOGY
+from backend.ontologies.store import OntologyStore, Record
+from conftest import shared_path
+
+TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix : <http://x.org/o#> .
+<http://x.org/o> a owl:Ontology ; owl:imports <http://x.org/other> .
+:A a owl:Class . :B a owl:Class . :p a owl:ObjectProperty . :d a owl:DatatypeProperty .
+:note a owl:AnnotationProperty . :a a owl:NamedIndividual , :A . :b a :B .
+"""
+
+
+@pytest.fixture
+def store(tmp_path):
+    return OntologyStore(tmp_path / "ontologies", bundled=DEFAULT_ONTOLOGY)
+
+
+def test_add_keeps_source_triples_and_meta(store):
+    record = store.add(TURTLE, filename="small.ttl")
+    assert isinstance(record, Record)
+    assert record.name == "small.ttl" and record.format == "turtle"
+    assert record.ontology_iri == "http://x.org/o" and record.imports == ("http://x.org/other",)
+    assert record.stats == {"triples": 10, "classes": 2, "individuals": 2, "object_properties": 1,
+                            "data_properties": 1, "annotation_properties": 1}
+    folder = store.root / record.id
+    assert sorted(os.listdir(folder)) == ["data.nt", "meta.json", "source"]
+    assert (folder / "source").read_bytes() == TURTLE
+    assert store.source_path(record.id) == folder / "source"
+    assert store.ntriples_path(record.id) == folder / "data.nt"
+    parsed = list(ox.parse(path=str(folder / "data.nt"), format=ox.RdfFormat.N_TRIPLES))
+    assert len(parsed) == 10
+    assert json.loads((folder / "meta.json").read_text())["id"] == record.id
+
+
+def test_to_dict_has_the_api_shape(store):
+    record = store.add(TURTLE, filename="small.ttl")
+    out = record.to_dict()
+    assert list(out) == ["id", "name", "format", "stats", "imports", "ontology_iri", "created"]
+    assert out["imports"] == ["http://x.org/other"] and out["created"].endswith("Z")
+    json.dumps(out)
+
+
+def test_get_list_triples_delete(store):
+    first = store.add(TURTLE, filename="one.ttl")
+    second = store.add(shared_path("ontologies", "food_cutting.owl").read_bytes(), filename="food_cutting.owl")
+    assert store.get(first.id) == first
+    assert [r.id for r in store.list()] == ["mixing", first.id, second.id]
+    assert [r.id for r in store.list([second.id])] == ["mixing", second.id]
+    assert len(store.triples(second.id)) == second.stats["triples"]
+    store.delete(first.id)
+    assert [r.id for r in store.list()] == ["mixing", second.id]
+    for call in (store.get, store.triples, store.ntriples_path, store.source_path, store.delete):
+        with pytest.raises(OntologyNotFoundError):
+            call(first.id)
+
+
+def test_list_skips_unknown_and_malformed_ids(store):
+    record = store.add(TURTLE, filename="one.ttl")
+    assert [r.id for r in store.list(["../etc", "A" * 22, record.id, record.id, 42])] == ["mixing", record.id]
+
+
+def test_ids_are_unguessable_and_distinct(store):
+    ids = {store.add(TURTLE, filename="x.ttl").id for _ in range(5)}
+    assert len(ids) == 5
+    assert all(len(i) >= 22 and i.replace("-", "").replace("_", "").isalnum() for i in ids)
+
+
+@pytest.mark.parametrize("bad", [
+    "../x", "..%2F..%2Fetc", "..", ".", "/etc/passwd", "C:\\Windows", "x" * 10_000, "", " ", "mixing/../x",
+    "abc/def", ".tmp-abcdefghijklmnopq", "A" * 21 + "/", "\x00" * 22,
+])
+def test_ids_that_are_not_ours_are_not_found_before_any_path_is_built(store, bad):
+    for call in (store.get, store.triples, store.ntriples_path, store.source_path, store.delete):
+        with pytest.raises(OntologyNotFoundError):
+            call(bad)
+
+
+def test_a_file_name_is_only_metadata(store, tmp_path):
+    record = store.add(TURTLE, filename="../../outside.ttl")
+    assert record.name == "outside.ttl"
+    assert not (tmp_path / "outside.ttl").exists() and not (store.root.parent / "outside.ttl").exists()
+    assert set(os.listdir(store.root)) - {"mixing"} == {record.id}
+    odd = store.add(TURTLE, filename="..\\..\\evil\x00\x1b[31m.owl")
+    assert odd.name == "evil[31m.owl"
+    assert store.add(TURTLE, filename=None).name == "ontology"
+    assert store.add(TURTLE, filename="/").name == "ontology"
+
+
+def test_a_leftover_temporary_folder_is_never_listed(store):
+    record = store.add(TURTLE, filename="one.ttl")
+    crashed = store.root / ".tmp-crashed"
+    crashed.mkdir()
+    (crashed / "source").write_bytes(TURTLE)
+    (crashed / "meta.json").write_text(json.dumps({**record.to_dict(), "id": ".tmp-crashed"}))
+    assert [r.id for r in store.list()] == ["mixing", record.id]
+    assert [r.id for r in OntologyStore(store.root).list()] == ["mixing", record.id]
+
+
+def test_old_leftovers_are_cleared_at_start_and_recent_ones_kept(store):
+    old, recent = store.root / ".tmp-old", store.root / ".tmp-recent"
+    old.mkdir()
+    recent.mkdir()
+    os.utime(old, (0, 0))
+    OntologyStore(store.root)
+    assert not old.exists() and recent.exists()
+
+
+def test_a_failed_upload_leaves_nothing_behind(store):
+    before = sorted(os.listdir(store.root))
+    with pytest.raises(OntologyParseError):
+        store.add(b"@prefix : <http://x.org/> .\n:a :b", filename="broken.ttl")
+    assert sorted(os.listdir(store.root)) == before
+
+
+def test_a_new_store_on_the_same_root_finds_everything(store):
+    record = store.add(TURTLE, filename="one.ttl")
+    again = OntologyStore(store.root, bundled=DEFAULT_ONTOLOGY)
+    assert again.get(record.id) == record
+    assert [r.id for r in again.list()] == ["mixing", record.id]
+    assert set(again.triples(record.id)) == set(store.triples(record.id))
+
+
+def test_mixing_is_always_present_and_locked(store):
+    mixing = store.get("mixing")
+    assert mixing.id == "mixing" and mixing.format == "rdfxml" and mixing.name == "mixing.owl"
+    assert mixing.stats["classes"] > 50 and mixing.ontology_iri == "http://www.ease-crc.org/ont/mixing"
+    assert store.list()[0] == mixing and store.list([])[0] == mixing
+    assert store.source_path("mixing") == DEFAULT_ONTOLOGY
+    assert store.ntriples_path("mixing").is_file()
+    assert len(store.triples("mixing")) == mixing.stats["triples"]
+    with pytest.raises(OntologyLockedError) as caught:
+        store.delete("mixing")
+    assert caught.value.status == 409
+    assert store.get("mixing") == mixing
+
+
+def test_the_bundled_cache_follows_its_source(tmp_path):
+    source = tmp_path / "bundled.ttl"
+    source.write_bytes(TURTLE)
+    store = OntologyStore(tmp_path / "store", bundled=source)
+    assert store.get("mixing").stats["triples"] == 10
+    source.write_bytes(TURTLE + b"<http://x.org/o#C> a <http://www.w3.org/2002/07/owl#Class> .\n")
+    os.utime(source, ns=(0, 10**18))
+    assert store.get("mixing").stats["classes"] == 3
+    assert len(store.triples("mixing")) == 11
+    assert OntologyStore(tmp_path / "store", bundled=source).get("mixing").stats["triples"] == 11
+
+
+def test_triples_are_cached_and_copies_protect_the_cache(store):
+    record = store.add(TURTLE, filename="one.ttl")
+    first = store.triples(record.id)
+    first.clear()
+    assert len(store.triples(record.id)) == 10
+
+
+def test_concurrent_adds_and_reads_are_safe(store):
+    records, errors = [], []
+
+    def work():
+        try:
+            record = store.add(TURTLE, filename="same.ttl")
+            records.append(record)
+            assert len(store.triples(record.id)) == 10
+            store.list()
+        except Exception as exc:  # collected and reported by the assertion below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work) for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    assert len({r.id for r in records}) == 8
+    assert len(store.list()) == 9
