@@ -110,7 +110,7 @@ def _iri(term: str) -> str:
     return f"<{term}>"
 
 
-@dataclass
+@dataclass(slots=True)
 class Node:
     id: str
     label: str
@@ -134,7 +134,7 @@ class Node:
         return out
 
 
-@dataclass
+@dataclass(slots=True)
 class Edge:
     id: str
     source: str

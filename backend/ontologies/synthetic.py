@@ -9,6 +9,14 @@ __all__ = ["generate"]
 
 BASE = "http://example.org/synthetic#"
 _KINDS = ("someValuesFrom", "allValuesFrom")
+_WORDS = ("food", "product", "derived", "from", "plant", "animal", "part", "processed", "by", "heating",
+          "drying", "grinding", "a", "the", "of", "which", "is", "used", "as", "ingredient", "in", "dishes",
+          "source", "organism", "material", "that", "has", "been", "cooked", "raw", "seed", "fruit", "leaf")
+
+
+def _sentence(rng: random.Random, words: int) -> str:
+    text = " ".join(rng.choice(_WORDS) for _ in range(words))
+    return text[0].upper() + text[1:] + "."
 _CARD = ("minQualifiedCardinality", "maxQualifiedCardinality", "qualifiedCardinality")
 
 
@@ -50,14 +58,18 @@ def _expression(rng: random.Random, n: int, props: int, depth: int = 0) -> str:
     return _restriction(rng, n, props, depth)
 
 
-def generate(classes: int, *, seed: int = 0, properties: int = 50, expressions_per_class: float = 1.2) -> bytes:
+def generate(classes: int, *, seed: int = 0, properties: int = 50, expressions_per_class: float = 1.2,
+             annotations: bool = False) -> bytes:
     """An RDF/XML ontology with that many classes, a random hierarchy (some cycles, some multiple
-    parents), restrictions of every kind, unions, intersections, complements and nested expressions."""
+    parents), restrictions of every kind, unions, intersections, complements and nested expressions.
+    With annotations, each class also carries what OBO ontologies such as FoodOn give theirs: a
+    definition, exact synonyms and database cross-references."""
     rng = random.Random(seed)
     out = [
         '<?xml version="1.0" encoding="utf-8"?>\n'
         '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" '
-        'xmlns:rdfs="http://www.w3.org/2000/01/rdf-schema#" xmlns:owl="http://www.w3.org/2002/07/owl#">\n'
+        'xmlns:rdfs="http://www.w3.org/2000/01/rdf-schema#" xmlns:owl="http://www.w3.org/2002/07/owl#" '
+        'xmlns:obo="http://purl.obolibrary.org/obo/" xmlns:oboInOwl="http://www.geneontology.org/formats/oboInOwl#">\n'
         f'<owl:Ontology rdf:about="{BASE[:-1]}"/>\n'
     ]
     for p in range(properties):
@@ -79,6 +91,11 @@ def generate(classes: int, *, seed: int = 0, properties: int = 50, expressions_p
             parts.append(f"<owl:equivalentClass>{_expression(rng, classes, properties)}</owl:equivalentClass>")
         if rng.random() < 0.2:
             parts.append(f'<rdfs:comment xml:lang="en">{escape(f"Synthetic class number {i}.")}</rdfs:comment>')
+        if annotations:
+            parts.append(f'<obo:IAO_0000115 xml:lang="en">{escape(_sentence(rng, rng.randint(12, 30)))}</obo:IAO_0000115>')
+            for k in range(rng.randint(1, 3)):
+                parts.append(f'<oboInOwl:hasExactSynonym xml:lang="en">{escape(_sentence(rng, rng.randint(2, 4)))}</oboInOwl:hasExactSynonym>')
+            parts.append(f"<oboInOwl:hasDbXref>LANGUAL:C{i:05d}</oboInOwl:hasDbXref>")
         parts.append("</owl:Class>\n")
         out.append("".join(parts))
     out.append("</rdf:RDF>\n")
