@@ -148,6 +148,17 @@ def test_what_is_not_a_query_is_a_clear_query_error(query, line):
     assert info.value.fields.get("line") == line
 
 
+@pytest.mark.parametrize("run", ["ab.cd.", "a-", "'''\\", "<a", "x"])
+def test_the_check_reads_100_kb_in_one_pass(run):
+    query = ("ASK { " + run * MAX_QUERY_BYTES)[:MAX_QUERY_BYTES]
+    started = time.perf_counter()
+    try:
+        check_query(query)
+    except (QueryError, QueryRefusedError):
+        pass
+    assert time.perf_counter() - started < 1
+
+
 def test_every_query_form_passes_the_check():
     for query in ("ASK {}", "select * {}", "CONSTRUCT WHERE { ?s ?p ?o }", "DESCRIBE <http://x/a>",
                   "BASE <http://x/> PREFIX : <#> SELECT ?s { ?s :p ?o }", "PREFIX ex:<http://x/>ASK{}"):

@@ -59,14 +59,13 @@ _TOKEN = re.compile(
                 | '(?:[^'\\\n\r]|\\.)*'
                 | "(?:[^"\\\n\r]|\\.)*")
     | (?P<var>[?$][\w\u00B7\u0300-\u036F\u203F-\u2040]+)
-    | (?P<pname>(?:[^\W\d_][\w.\-\u00B7]*)?:(?:[\w:%\-\u00B7]|\\.|\.(?=[\w:%\\\-\u00B7]))*)
-    | (?P<bnode>_:(?:[\w\-\u00B7]|\.(?=[\w\-\u00B7]))*)
-    | (?P<word>[^\W\d]\w*)
+    | (?P<name>(?:[^\W\d][\w.\-\u00B7]*+|(?=:))(?::(?:[\w:%\-\u00B7]|\\.|\.(?=[\w:%\\\-\u00B7]))*+)?)
     | (?P<number>\d+)
     | (?P<other>.)
     """,
     re.VERBOSE | re.DOTALL,
 )
+_WORD = re.compile(r"[^.\-\u00B7]+")
 _SERVICE = re.compile("service", re.IGNORECASE)
 _SYNTAX = re.compile(r"error at (\d+):(\d+): (.*)", re.DOTALL)
 
@@ -77,6 +76,20 @@ _SYNTAX = re.compile(r"error at (\d+):(\d+): (.*)", re.DOTALL)
 def _position(text: str, offset: int) -> tuple[int, int]:
     line = text.count("\n", 0, offset) + 1
     return line, offset - (text.rfind("\n", 0, offset) + 1) + 1
+
+
+def _lexemes(text: str):
+    """(kind, text, offset) of every token; a run of names joined by dots, without a colon, is its words."""
+    for match in _TOKEN.finditer(text):
+        kind, value, start = match.lastgroup, match.group(), match.start()
+        if kind != "name":
+            yield kind, value, start
+        elif ":" in value:
+            yield "pname", value, start
+        else:
+            # one run, so that "a.b.c…" is read in one pass; pyoxigraph reads "?o.SERVICE" as SERVICE
+            for word in _WORD.finditer(value):
+                yield "word", word.group(), start + word.start()
 
 
 def check_query(text: str) -> None:
@@ -92,8 +105,7 @@ def check_query(text: str) -> None:
     depth = 0
     head: str | None = "start"  # the prologue (BASE and PREFIX lines) before the query form
     bad_head: tuple[str, int] | None = None
-    for match in _TOKEN.finditer(text):
-        kind, value, start = match.lastgroup, match.group(), match.start()
+    for kind, value, start in _lexemes(text):
         if kind in ("space", "comment"):
             continue
         if kind == "word":
