@@ -533,7 +533,7 @@ def _too_deep(fmt: str, line: int | None = None) -> UnsafeInputError:
     return UnsafeInputError(
         f"The {FORMATS[fmt]} file nests deeper than {MAX_NESTING} levels{where}; such nesting is refused, "
         "as it can crash or stall the parsers.",
-        format=fmt, reason="nesting", limit=MAX_NESTING, **fields,
+        format=fmt, reason="nesting", limit_depth=MAX_NESTING, **fields,
     )
 
 
