@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 from pathlib import Path
 
 import click
@@ -14,15 +15,19 @@ import backend
 from backend.errors import MixingError
 from backend.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
 from backend.ontologies.sparql import SparqlRunner
+from backend.ontologies.store import OntologyStore
 from backend.web import api_bp, pages_bp, register_error_handlers
 
 
 def create_app(test_config: dict | None = None) -> Flask:
     """Build the app; test_config overrides the defaults and the instance config file."""
-    app = Flask(__name__, instance_relative_config=True)
+    instance_path = (test_config or {}).get("INSTANCE_PATH")
+    app = Flask(__name__, instance_relative_config=True,
+                instance_path=str(Path(instance_path).resolve()) if instance_path else None)
     app.config.from_mapping(
         ONTOLOGY=str(DEFAULT_ONTOLOGY),
-        MAX_CONTENT_LENGTH=100 * 1024 * 1024,
+        MAX_UPLOAD_BYTES=100 * 1024 * 1024,
+        SESSION_COOKIE_SAMESITE="Lax",
         JSON_SORT_KEYS=False,
         SPARQL_TIMEOUT_S=10.0,
         SPARQL_MAX_ROWS=10_000,
@@ -34,16 +39,42 @@ def create_app(test_config: dict | None = None) -> Flask:
     else:
         app.config.from_mapping(test_config)
     os.makedirs(app.instance_path, exist_ok=True)
+    if app.config.get("MAX_CONTENT_LENGTH") is None:
+        # the multipart envelope around the file needs a little room beyond the file itself
+        app.config["MAX_CONTENT_LENGTH"] = app.config["MAX_UPLOAD_BYTES"] + 64 * 1024
+    if not app.config.get("SECRET_KEY"):
+        app.config["SECRET_KEY"] = _secret_key(Path(app.instance_path) / "secret_key")
     app.json.sort_keys = False
     app.json.ensure_ascii = False
 
     app.extensions["mixing_engine"] = backend.engine(Path(app.config["ONTOLOGY"]))
     app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])
+    app.extensions["ontology_store"] = OntologyStore(
+        Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
+    )
     register_error_handlers(app)
     app.register_blueprint(pages_bp)
     app.register_blueprint(api_bp)
     app.cli.add_command(infer_command)
     return app
+
+
+def _secret_key(path: Path) -> str:
+    """The instance's session key, made at first start and kept in a file only its owner reads."""
+    if not path.exists():
+        tmp = path.with_name(f".{path.name}-{secrets.token_hex(4)}")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(secrets.token_hex(32))
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            os.link(tmp, path)  # fails if another process made the key first; then its key is used
+        except FileExistsError:
+            pass
+        finally:
+            tmp.unlink()
+    return path.read_text().strip()
 
 
 def _format(result: dict) -> str:

@@ -40,7 +40,7 @@ def kb(engine):
 
 @pytest.fixture
 def app(tmp_path):
-    return create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY)})
+    return create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance")})
 
 
 @pytest.fixture

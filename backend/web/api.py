@@ -5,9 +5,10 @@ from __future__ import annotations
 import json
 import math
 
-from flask import Blueprint, current_app, jsonify, request
+from flask import Blueprint, current_app, jsonify, request, session, url_for
+from werkzeug.exceptions import RequestEntityTooLarge
 
-from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError
+from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..knowledge import InferenceRequest
 from .openapi import openapi_document
 
@@ -84,3 +85,67 @@ def sparql(ontology_id: str):
     path = store.ntriples_path(ontology_id)
     runner = current_app.extensions["sparql_runner"]
     return jsonify(runner.run(path, query, timeout_s=timeout_s, max_rows=current_app.config["SPARQL_MAX_ROWS"]))
+
+
+# ---- ontologies
+
+_OWN = "ontologies"  # the session's list of the ids this client uploaded
+_OWN_MAX = 50
+
+
+def _store():
+    return current_app.extensions["ontology_store"]
+
+
+def _own_ids() -> list[str]:
+    ids = session.get(_OWN)
+    return [i for i in ids if isinstance(i, str)] if isinstance(ids, list) else []
+
+
+def _too_large() -> UploadTooLargeError:
+    limit = current_app.config["MAX_UPLOAD_BYTES"]
+    size = f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
+    return UploadTooLargeError(f"The upload is larger than the limit of {size}.", limit_bytes=limit)
+
+
+@bp.post("/ontologies")
+def upload_ontology():
+    try:
+        upload = request.files.get("file")
+    except RequestEntityTooLarge:
+        raise _too_large() from None
+    if upload is None:
+        raise RequestError("Send the ontology file as the multipart form field 'file'.", field="file")
+    limit = current_app.config["MAX_UPLOAD_BYTES"]
+    data = upload.read(limit + 1)
+    if len(data) > limit:
+        raise _too_large()
+    record = _store().add(data, filename=upload.filename)
+    session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
+    response = jsonify(record.to_dict())
+    response.status_code = 201
+    response.headers["Location"] = url_for("api.get_ontology", ontology_id=record.id)
+    return response
+
+
+@bp.get("/ontologies")
+def list_ontologies():
+    own = _own_ids()
+    records = _store().list(own)
+    still = [r.id for r in records if r.id in own]
+    if set(still) != set(own):
+        session[_OWN] = still
+    return jsonify({"ontologies": [r.to_dict() for r in records]})
+
+
+@bp.get("/ontologies/<ontology_id>")
+def get_ontology(ontology_id: str):
+    return jsonify(_store().get(ontology_id).to_dict())
+
+
+@bp.delete("/ontologies/<ontology_id>")
+def delete_ontology(ontology_id: str):
+    _store().delete(ontology_id)
+    if ontology_id in _own_ids():
+        session[_OWN] = [i for i in _own_ids() if i != ontology_id]
+    return "", 204

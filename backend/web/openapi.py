@@ -80,6 +80,15 @@ _ERROR = {
                 "limit_mb": {"type": ["integer", "null"]},
                 "exit_code": {"type": ["integer", "null"]},
                 "maximum": {"type": "number"},
+                "format": {"type": ["string", "null"], "description": "The syntax the file was read as, or looked like."},
+                "tried": {"type": "array", "items": {"type": "string"}, "description": "The syntaxes tried, best guess first."},
+                "formats": {"type": "array", "items": {"type": "string"}},
+                "reason": {
+                    "enum": ["external_entity", "external_dtd", "parameter_entity", "entity_expansion", "nesting", "remote_context"],
+                    "description": "Why an unsafe input was refused.",
+                },
+                "entity": {"type": "string"},
+                "id": {"type": "string"},
             },
         }
     },
@@ -149,6 +158,71 @@ _DOCUMENT = {
                     }
                 },
             }
+        },
+        "/api/ontologies": {
+            "post": {
+                "operationId": "uploadOntology",
+                "summary": "Upload an ontology file in any syntax read (RDF/XML, Turtle, N-Triples, N3, JSON-LD, TriG, OWL/XML, functional, Manchester).",
+                "description": (
+                    "The syntax is recognised by content first, file name second. owl:imports are listed, never fetched; "
+                    "external entities and DTDs, parameter entities, entity bombs and nesting over 64 levels are refused "
+                    "(422 unsafe_input). The id is unguessable; this client's session remembers it for the list."
+                ),
+                "requestBody": {
+                    "required": True,
+                    "content": {
+                        "multipart/form-data": {
+                            "schema": {
+                                "type": "object",
+                                "required": ["file"],
+                                "properties": {"file": {"type": "string", "format": "binary", "description": "The ontology file; its name is kept for display only."}},
+                            },
+                            "encoding": {"file": {"contentType": "application/octet-stream"}},
+                        }
+                    },
+                },
+                "responses": {
+                    "201": {
+                        "description": "The ontology was read and kept.",
+                        "headers": {"Location": {"description": "The ontology's URL.", "schema": {"type": "string"}}},
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Ontology"}}},
+                    },
+                    "400": {"$ref": "#/components/responses/Error"},
+                    "413": {"$ref": "#/components/responses/Error"},
+                    "415": {"$ref": "#/components/responses/Error"},
+                    "422": {"$ref": "#/components/responses/Error"},
+                },
+            },
+            "get": {
+                "operationId": "listOntologies",
+                "summary": "The bundled mixing ontology, then the ontologies this client uploaded.",
+                "responses": {
+                    "200": {
+                        "description": "The ontologies, mixing first.",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/OntologyList"}}},
+                    }
+                },
+            },
+        },
+        "/api/ontologies/{id}": {
+            "parameters": [{"name": "id", "in": "path", "required": True, "schema": {"type": "string"}, "description": "The ontology's id; the bundled one is mixing."}],
+            "get": {
+                "operationId": "getOntology",
+                "summary": "One ontology's record; anyone with the id may read it.",
+                "responses": {
+                    "200": {"description": "The ontology.", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Ontology"}}}},
+                    "404": {"$ref": "#/components/responses/Error"},
+                },
+            },
+            "delete": {
+                "operationId": "deleteOntology",
+                "summary": "Delete an uploaded ontology; the bundled mixing ontology is locked (409).",
+                "responses": {
+                    "204": {"description": "Deleted."},
+                    "404": {"$ref": "#/components/responses/Error"},
+                    "409": {"$ref": "#/components/responses/Error"},
+                },
+            },
         },
         "/api/ontologies/{id}/sparql": {
             "post": {
@@ -279,6 +353,31 @@ _DOCUMENT = {
                         },
                     },
                 },
+            },
+            "Ontology": {
+                "type": "object",
+                "required": ["id", "name", "format", "stats", "imports", "ontology_iri", "created"],
+                "properties": {
+                    "id": {"type": "string", "pattern": "^(mixing|[A-Za-z0-9_-]{22})$"},
+                    "name": {"type": "string", "minLength": 1, "description": "The uploaded file's name, for display."},
+                    "format": {"enum": ["rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig", "owlxml", "ofn", "omn"]},
+                    "stats": {
+                        "type": "object",
+                        "required": ["triples", "classes", "individuals", "object_properties", "data_properties", "annotation_properties"],
+                        "properties": {
+                            k: {"type": "integer", "minimum": 0}
+                            for k in ("triples", "classes", "individuals", "object_properties", "data_properties", "annotation_properties")
+                        },
+                    },
+                    "imports": {"type": "array", "items": {"type": "string"}, "description": "owl:imports IRIs, never fetched."},
+                    "ontology_iri": {"type": ["string", "null"]},
+                    "created": {"type": "string", "format": "date-time"},
+                },
+            },
+            "OntologyList": {
+                "type": "object",
+                "required": ["ontologies"],
+                "properties": {"ontologies": {"type": "array", "items": {"$ref": "#/components/schemas/Ontology"}, "minItems": 1}},
             },
             "SparqlRequest": {
                 "type": "object",

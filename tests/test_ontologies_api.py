@@ -1,0 +1,181 @@
+"""The ontology endpoints: upload, list per client, get, delete, JSON errors, restarts."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from app import create_app
+from backend.knowledge import DEFAULT_ONTOLOGY
+from conftest import shared_path
+
+TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
+<http://x.org/o> a owl:Ontology . <http://x.org/o#A> a owl:Class .
+"""
+SHARED = [
+    ("SOMA-HOME.owl", "ofn"),
+    ("DUL.owl", "ofn"),
+    ("general_import.owl", "ofn"),
+    ("foodon_siren.owl", "rdfxml"),
+    ("food_cutting.owl", "rdfxml"),
+    ("reference/mixing-original.owl", "rdfxml"),
+]
+
+
+def upload(client, data: bytes, filename: str = "ontology.ttl"):
+    return client.post("/api/ontologies", data={"file": (io.BytesIO(data), filename)}, content_type="multipart/form-data")
+
+
+def ids(client) -> list[str]:
+    response = client.get("/api/ontologies")
+    assert response.status_code == 200
+    return [o["id"] for o in response.get_json()["ontologies"]]
+
+
+def error_of(response, status: int, code: str) -> dict:
+    assert response.status_code == status
+    assert response.is_json
+    error = response.get_json()["error"]
+    assert error["code"] == code
+    assert isinstance(error["message"], str) and error["message"].endswith(".")
+    return error
+
+
+@pytest.mark.parametrize("name, fmt", SHARED)
+def test_every_shared_ontology_uploads(client, validate, name, fmt):
+    path = shared_path("ontologies", *name.split("/"))
+    response = upload(client, path.read_bytes(), path.name)
+    assert response.status_code == 201
+    body = response.get_json()
+    validate(body, "Ontology")
+    assert body["name"] == path.name and body["format"] == fmt
+    assert body["stats"]["triples"] > 1000 and body["stats"]["classes"] > 50
+    assert response.headers["Location"].endswith(f"/api/ontologies/{body['id']}")
+    assert client.get(response.headers["Location"]).get_json() == body
+
+
+def test_soma_home_shows_its_imports(client):
+    body = upload(client, shared_path("ontologies", "SOMA-HOME.owl").read_bytes(), "SOMA-HOME.owl").get_json()
+    assert body["imports"] == ["http://www.ease-crc.org/ont/SOMA-ALL.owl"]
+    assert body["ontology_iri"] == "http://www.ease-crc.org/ont/SOMA-HOME.owl"
+
+
+def test_the_list_shows_mixing_and_only_this_clients_uploads(app, validate):
+    alice, bob = app.test_client(), app.test_client()
+    mine = upload(alice, TURTLE, "alice.ttl").get_json()["id"]
+    theirs = upload(bob, TURTLE, "bob.ttl").get_json()["id"]
+    assert ids(alice) == ["mixing", mine]
+    assert ids(bob) == ["mixing", theirs]
+    assert ids(app.test_client()) == ["mixing"]
+    validate(alice.get("/api/ontologies").get_json(), "OntologyList")
+    # the id is the key: anyone who has it may read the record
+    assert bob.get(f"/api/ontologies/{mine}").status_code == 200
+
+
+def test_mixing_is_listed_readable_and_locked(client):
+    assert ids(client) == ["mixing"]
+    mixing = client.get("/api/ontologies/mixing").get_json()
+    assert mixing["format"] == "rdfxml" and mixing["stats"]["classes"] > 50
+    error = error_of(client.delete("/api/ontologies/mixing"), 409, "ontology_locked")
+    assert "mixing" in error["message"]
+    assert client.get("/api/ontologies/mixing").status_code == 200
+
+
+def test_delete_removes_the_upload(client):
+    made = upload(client, TURTLE).get_json()["id"]
+    response = client.delete(f"/api/ontologies/{made}")
+    assert response.status_code == 204 and response.data == b""
+    error_of(client.get(f"/api/ontologies/{made}"), 404, "ontology_not_found")
+    error_of(client.delete(f"/api/ontologies/{made}"), 404, "ontology_not_found")
+    assert ids(client) == ["mixing"]
+
+
+@pytest.mark.parametrize("bad", ["nope", "x" * 300, ".tmp-x", "..", "%2E%2E"])
+def test_unknown_and_hostile_ids_are_404_json(client, bad):
+    error_of(client.get(f"/api/ontologies/{bad}"), 404, "ontology_not_found")
+    error_of(client.delete(f"/api/ontologies/{bad}"), 404, "ontology_not_found")
+
+
+@pytest.mark.parametrize("bad", ["..%2F..%2Fetc%2Fpasswd", "%2Fetc%2Fpasswd", "../../etc/passwd"])
+def test_ids_with_slashes_match_no_route_and_are_404_json(client, bad):
+    # the slash splits the path, so no ontology view sees these at all
+    error_of(client.get(f"/api/ontologies/{bad}"), 404, "not_found")
+
+
+def test_a_missing_file_field_is_400(client):
+    error = error_of(client.post("/api/ontologies", data={"other": "x"}), 400, "invalid_request")
+    assert error["field"] == "file"
+    error_of(client.post("/api/ontologies", json={"url": "http://x.org/o.owl"}), 400, "invalid_request")
+
+
+def test_an_unsupported_file_is_415(client):
+    error = error_of(upload(client, bytes(range(256)) * 4, "image.png"), 415, "unsupported_format")
+    assert "binary" in error["message"]
+    error_of(upload(client, b"Just some words.\n", "notes.txt"), 415, "unsupported_format")
+
+
+def test_a_broken_file_is_422_with_format_and_line(client):
+    error = error_of(upload(client, b"@prefix : <http://x.org/> .\n:a :b :c .\n:a :b .\n", "broken.ttl"), 422, "parse_error")
+    assert error["format"] == "turtle" and error["line"] == 3 and "turtle" in error["tried"]
+
+
+def test_an_empty_file_is_422(client):
+    error = error_of(upload(client, b"", "empty.owl"), 422, "parse_error")
+    assert "empty" in error["message"]
+
+
+def test_unsafe_xml_is_422(client):
+    data = (b'<?xml version="1.0"?><!DOCTYPE rdf:RDF [<!ENTITY x SYSTEM "file:///etc/passwd">]>'
+            b'<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#"><rdf:Description rdf:about="http://x.org/s">'
+            b"<rdf:value>&x;</rdf:value></rdf:Description></rdf:RDF>")
+    error = error_of(upload(client, data, "passwd.owl"), 422, "unsafe_input")
+    assert error["reason"] == "external_entity" and "root:" not in error["message"]
+    assert ids(client) == ["mixing"]
+
+
+def test_an_upload_over_the_limit_is_413_too_large(tmp_path):
+    small = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "i"),
+                        "MAX_UPLOAD_BYTES": 1000})
+    client = small.test_client()
+    just_over = error_of(upload(client, TURTLE + b"#" * 1000), 413, "too_large")
+    far_over = error_of(upload(client, b"#" * 200_000), 413, "too_large")
+    assert just_over["limit_bytes"] == far_over["limit_bytes"] == 1000
+    assert upload(client, TURTLE).status_code == 201
+
+
+def test_the_file_name_is_display_only(client, app, tmp_path):
+    body = upload(client, TURTLE, "../../../escape.ttl").get_json()
+    assert body["name"] == "escape.ttl"
+    assert not (tmp_path / "escape.ttl").exists()
+    assert {p.name for p in (tmp_path / "instance" / "ontologies").iterdir()} - {"mixing"} == {body["id"]}
+
+
+def test_a_restarted_app_finds_the_upload_by_id(tmp_path):
+    config = {"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance")}
+    first = create_app(config).test_client()
+    made = upload(first, TURTLE, "kept.ttl").get_json()
+    again = create_app(config).test_client()
+    assert again.get(f"/api/ontologies/{made['id']}").get_json() == made
+    # the session key survived too, so the same browser still sees its upload in the list
+    again.set_cookie("session", first.get_cookie("session").value)
+    assert ids(again) == ["mixing", made["id"]]
+
+
+def test_the_session_key_is_made_once_and_kept_private(tmp_path):
+    config = {"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance")}
+    key = create_app(config).config["SECRET_KEY"]
+    path = tmp_path / "instance" / "secret_key"
+    assert path.stat().st_mode & 0o777 == 0o600
+    assert create_app(config).config["SECRET_KEY"] == key and len(key) >= 32
+    assert create_app({**config, "SECRET_KEY": "given"}).config["SECRET_KEY"] == "given"
+
+
+def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
+    paths = openapi["paths"]
+    assert set(paths["/api/ontologies"]) == {"get", "post"}
+    assert set(paths["/api/ontologies/{id}"]) >= {"get", "delete"}
+    post = paths["/api/ontologies"]["post"]
+    assert "multipart/form-data" in post["requestBody"]["content"]
+    assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
+    assert {"404", "409"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
