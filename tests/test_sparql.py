@@ -326,6 +326,18 @@ def test_a_missing_file_is_not_found(runner, tmp_path):
         runner.run(tmp_path / "gone.nt", "ASK {}")
 
 
+def test_a_broken_file_is_a_server_error_and_the_worker_lives_on(runner, nt_path, tmp_path):
+    from backend.errors import MixingError
+
+    broken = tmp_path / "data.nt"
+    broken.write_text("<a> <b> .\n")
+    with pytest.raises(MixingError) as info:
+        runner.run(broken, "ASK {}")
+    assert info.value.status == 500 and "could not be loaded" in info.value.message
+    assert str(tmp_path) not in info.value.message
+    assert runner.run(nt_path, "ASK { ?s ?p ?o }")["boolean"] is True
+
+
 def test_a_query_that_exhausts_memory_stops_only_its_worker(nt_path):
     small = SparqlRunner(workers=1, memory_limit_mb=512)
     try:

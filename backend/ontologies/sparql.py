@@ -8,10 +8,12 @@ Results are SPARQL 1.1 JSON. CONSTRUCT and DESCRIBE give the same shape as SELEC
 triple with the variables ``subject``, ``predicate`` and ``object``. More than ``max_rows`` rows are
 cut, and the answer then carries ``"truncated": true``.
 
-pyoxigraph cannot cancel a query and evaluates ASK, ORDER BY and aggregates as soon as a query is
-parsed, so every parse and evaluation happens in a worker process: the parent kills it when the time
-limit passes, and the worker's address space is capped so that a runaway query aborts the worker
-rather than exhausting the machine's memory.
+pyoxigraph cannot cancel a query, evaluates ASK, ORDER BY and aggregates as soon as it parses them,
+and its parser overflows the stack on deeply nested text. So the parent only reads the query's
+tokens (check_query) and every parse and evaluation happens in a worker process: the parent kills it
+when the time limit passes, and the worker's address space is capped so that a runaway query aborts
+the worker rather than exhausting the machine's memory. Workers are started with "spawn", so a
+program's main module must keep its start-up under ``if __name__ == "__main__":``.
 """
 
 from __future__ import annotations
@@ -206,7 +208,8 @@ def _store(stores: OrderedDict, max_stores: int, path: str, key: tuple) -> ox.St
     try:
         store.load(path=path, format=ox.RdfFormat.N_TRIPLES)
     except (SyntaxError, OSError) as exc:
-        raise MixingError(f"The ontology's N-Triples file could not be loaded: {exc}.") from exc
+        detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc  # no server paths
+        raise MixingError(f"The ontology's N-Triples file could not be loaded: {detail}.") from exc
     stores[key] = store
     while len(stores) > max_stores:
         stores.popitem(last=False)
