@@ -457,30 +457,33 @@ def _char(m: re.Match) -> bytes:
 
 def _substitute(data: bytes, pos: int, expanded: dict[bytes, bytes]) -> bytes:
     """The document from pos on with every reference to an internal entity replaced, bounded."""
-    names = b"|".join(re.escape(n) for n in sorted(expanded, key=len, reverse=True))
-    marks = re.compile(rb"<!--|<!\[CDATA\[|&(" + names + rb");")
-    budget = len(data) + MAX_ENTITIES_BYTES
-    pieces, last = [], pos
+    limit = len(data) + MAX_ENTITIES_BYTES
+    grown = 0
+    reference = re.compile(rb"&(" + b"|".join(re.escape(n) for n in sorted(expanded, key=len, reverse=True)) + rb");")
+
+    def replace(m: re.Match) -> bytes:
+        nonlocal grown
+        value = expanded[m.group(1)]
+        grown += len(value)
+        if grown > limit:
+            raise _bomb(m.group(1), f"is referenced so often that the file would grow past {limit // 1024} KB",
+                        _line(data, data.find(m.group(0), pos)))
+        return value
+
+    # CDATA keeps references as written; so do comments, but only when a value could end one
+    # early, as skipping OWL API's comment before every entity costs more than replacing in it
+    opener = re.compile(rb"<!--|<!\[CDATA\[" if any(b"--" in v for v in expanded.values()) else rb"<!\[CDATA\[")
+    pieces = []
     while True:
-        m = marks.search(data, pos)
+        m = opener.search(data, pos)
+        end = m.start() if m else len(data)
+        pieces.append(reference.sub(replace, data[pos:end]))
         if m is None:
             break
-        if m.group(1) is None:
-            end = data.find(b"-->" if m.group(0) == b"<!--" else b"]]>", m.end())
-            if end < 0:
-                break
-            pos = end + 3
-            continue
-        value = expanded[m.group(1)]
-        budget -= len(value)
-        if budget < 0:
-            raise _bomb(
-                m.group(1), f"is referenced so often that the file would grow past {(len(data) + MAX_ENTITIES_BYTES) // 1024} KB",
-                _line(data, m.start()),
-            )
-        pieces += [data[last:m.start()], value]
-        pos = last = m.end()
-    pieces.append(data[last:])
+        close = data.find(b"-->" if m.group() == b"<!--" else b"]]>", m.end())
+        stop = len(data) if close < 0 else close + 3
+        pieces.append(data[m.start():stop])
+        pos = stop
     return b"".join(pieces)
 
 
