@@ -15,6 +15,7 @@ import backend
 from backend.errors import MixingError
 from backend.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
 from backend.ontologies.sparql import SparqlRunner
+from backend.ontologies.explorer import Explorer
 from backend.ontologies.store import OntologyStore
 from backend.web import api_bp, pages_bp, register_error_handlers
 
@@ -52,6 +53,7 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.extensions["ontology_store"] = OntologyStore(
         Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
     )
+    app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"])
     register_error_handlers(app)
     app.register_blueprint(pages_bp)
     app.register_blueprint(api_bp)

@@ -137,8 +137,16 @@ def test_oversized_body_is_json_413(tmp_path):
     assert response.get_json()["error"]["code"] == "request_entity_too_large"
 
 
-def test_the_page_still_serves_html(client):
+def test_the_page_serves_html_with_its_script_and_vis_network(client):
     response = client.get("/")
     assert response.status_code == 200
-    assert b"Mixing knowledge base" in response.data
-    assert b"whisk" in response.data
+    assert b"OWL visualiser" in response.data
+    assert b'data-testid="graph"' in response.data
+    assert b"/vendor/vis-network/standalone/umd/vis-network.min.js" in response.data
+
+
+def test_vendor_serves_the_npm_package_and_nothing_else(client):
+    response = client.get("/vendor/vis-network/standalone/umd/vis-network.min.js")
+    assert response.status_code == 200 and b"vis" in response.data[:2000]
+    assert client.get("/vendor/left-pad/index.js").status_code == 404
+    assert client.get("/vendor/vis-network/../../app.py").status_code == 404

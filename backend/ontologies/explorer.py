@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
+import orjson
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
 from .graph import OntologyGraph, build_graph
+from .layout import radial_layout
 from .query_builder import QueryBuilder
 from .search import ClassIndex
 
@@ -22,13 +23,25 @@ class Explored:
     index: ClassIndex
     builder: QueryBuilder
     _json: dict[tuple[str, ...], bytes] = field(default_factory=dict)
+    _positions: dict[str, tuple[float, float]] | None = None
 
     def graph_json(self, views: tuple[str, ...] = ("classes",)) -> bytes:
-        """The vis-network JSON of the graph, serialised once per set of views."""
+        """The vis-network JSON of the graph with server-computed positions, serialised once per set of views."""
         key = tuple(sorted(set(views)))
         if key not in self._json:
-            self._json[key] = json.dumps(self.graph.to_vis(views=key), ensure_ascii=False, separators=(",", ":")).encode()
+            data = self.graph.to_vis(views=key)
+            positions = self.positions()
+            for node in data["nodes"]:
+                xy = positions.get(node["id"])
+                if xy is not None:
+                    node["x"], node["y"] = xy
+            self._json[key] = orjson.dumps(data)
         return self._json[key]
+
+    def positions(self) -> dict[str, tuple[float, float]]:
+        if self._positions is None:
+            self._positions = radial_layout(self.graph)
+        return self._positions
 
 
 class Explorer:

@@ -178,7 +178,12 @@ class OntologyStore:
                 break
         meta = _meta(id, _display_name(filename), loaded, _now())
         self._write_folder(id, {"source": data}, loaded.triples, meta)
-        return Record._from_meta(meta)
+        record = Record._from_meta(meta)
+        with self._lock:  # the graph of a new upload is asked for next: spare it a re-read
+            self._cache[f"{id}@{record.created}"] = tuple(loaded.triples)
+            while len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
+        return record
 
     def delete(self, id: str) -> None:
         """Remove an upload; the bundled ontology is locked."""

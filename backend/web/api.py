@@ -10,6 +10,7 @@ from werkzeug.exceptions import RequestEntityTooLarge
 
 from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..knowledge import InferenceRequest
+from ..ontologies.graph import VIEWS as GRAPH_VIEWS
 from .openapi import openapi_document
 
 bp = Blueprint("api", __name__, url_prefix="/api")
@@ -146,6 +147,80 @@ def get_ontology(ontology_id: str):
 @bp.delete("/ontologies/<ontology_id>")
 def delete_ontology(ontology_id: str):
     _store().delete(ontology_id)
+    current_app.extensions["ontology_explorer"].forget(ontology_id)
     if ontology_id in _own_ids():
         session[_OWN] = [i for i in _own_ids() if i != ontology_id]
     return "", 204
+
+
+# ---- graph, search and query builder
+
+
+def _explored(ontology_id: str):
+    return current_app.extensions["ontology_explorer"].get(ontology_id)
+
+
+def _int_arg(name: str, default: int, maximum: int) -> int:
+    raw = request.args.get(name)
+    if raw is None:
+        return default
+    try:
+        value = int(raw)
+    except ValueError:
+        raise RequestError(f"'{name}' must be a whole number.", field=name) from None
+    if not 1 <= value <= maximum:
+        raise RequestError(f"'{name}' must be between 1 and {maximum}.", field=name)
+    return value
+
+
+@bp.get("/ontologies/<ontology_id>/graph")
+def ontology_graph(ontology_id: str):
+    views = [v for v in request.args.get("views", "classes").split(",") if v]
+    unknown = [v for v in views if v not in GRAPH_VIEWS]
+    if unknown:
+        raise RequestError(f"Unknown view {unknown[0]!r}; the views are {', '.join(GRAPH_VIEWS)}.", field="views")
+    body = _explored(ontology_id).graph_json(tuple({"classes", *views}))
+    return current_app.response_class(body, mimetype="application/json")
+
+
+@bp.get("/ontologies/<ontology_id>/search")
+def ontology_search(ontology_id: str):
+    query = request.args.get("q", "")
+    if len(query) > 200:
+        raise RequestError("'q' is longer than 200 characters.", field="q")
+    hits = _explored(ontology_id).index.search(query, limit=_int_arg("limit", 20, 100))
+    return jsonify({"query": query, "hits": hits})
+
+
+@bp.get("/ontologies/<ontology_id>/query/subjects")
+def query_subjects(ontology_id: str):
+    subjects = _explored(ontology_id).builder.subjects(q=request.args.get("q", "")[:200], limit=_int_arg("limit", 500, 5000))
+    return jsonify({"subjects": subjects})
+
+
+def _required_arg(name: str) -> str:
+    value = request.args.get(name)
+    if not value:
+        raise RequestError(f"The query parameter '{name}' is missing.", field=name)
+    return value
+
+
+@bp.get("/ontologies/<ontology_id>/query/predicates")
+def query_predicates(ontology_id: str):
+    subject = _required_arg("subject")
+    return jsonify({"subject": subject, "predicates": _explored(ontology_id).builder.predicates(subject)})
+
+
+@bp.get("/ontologies/<ontology_id>/query/objects")
+def query_objects(ontology_id: str):
+    subject, predicate = _required_arg("subject"), _required_arg("predicate")
+    objects = _explored(ontology_id).builder.objects(subject, predicate)
+    return jsonify({"subject": subject, "predicate": predicate, "objects": objects})
+
+
+@bp.post("/ontologies/<ontology_id>/query")
+def query_views(ontology_id: str):
+    body = _json_body()
+    if not isinstance(body, dict) or "triples" not in body:
+        raise RequestError('Send {"triples": [{"subject": ..., "predicate": ..., "object": ...}, ...]}.', field="triples")
+    return jsonify({"views": _explored(ontology_id).builder.views(body["triples"])})

@@ -1,0 +1,118 @@
+// The page: ontology switcher and upload, graph, search, details, query builder, inference.
+import { api, enc, upload } from './api.js';
+import { clearError, progress, showError } from './dom.js';
+import { GraphView } from './graph.js';
+import { SearchBox } from './search.js';
+import { renderDetails } from './details.js';
+import { QueryBuilderPanel } from './querybuilder.js';
+import { InferencePanel } from './inference.js';
+
+const state = { ontology: 'mixing', views: ['classes'], ontologies: [] };
+const $ = (id) => document.getElementById(id);
+
+const graph = new GraphView($('graph'), {
+  legend: $('legend'),
+  status: $('graph-status'),
+  onSelect: (id) => {
+    renderDetails(document.querySelector('[data-tab-body=details]'), graph, id, (nid) => graph.focus(nid));
+    selectTab('details');
+  },
+});
+window.graphView = graph; // for the browser tests and the big-graph benchmark
+
+function selectTab(name) {
+  for (const tab of document.querySelectorAll('[role=tab]')) tab.setAttribute('aria-selected', tab.dataset.tab === name ? 'true' : 'false');
+  for (const body of document.querySelectorAll('[data-tab-body]')) body.hidden = body.dataset.tabBody !== name;
+}
+for (const tab of document.querySelectorAll('[role=tab]')) tab.addEventListener('click', () => selectTab(tab.dataset.tab));
+
+async function loadGraph(id) {
+  graph.setState('loading');
+  clearError();
+  const t0 = performance.now();
+  try {
+    const views = state.views.filter((v) => v !== 'classes');
+    const data = await api.get(`/api/ontologies/${enc(id)}/graph${views.length ? `?views=${views.join(',')}` : ''}`);
+    graph.metrics.fetchMs = performance.now() - t0;
+    state.ontology = id;
+    graph.load(data);
+    queryBuilder.reset();
+  } catch (err) {
+    graph.setState('error');
+    showError('The graph could not be loaded.', err);
+  }
+}
+
+async function refreshList(selected) {
+  try {
+    const data = await api.get('/api/ontologies');
+    state.ontologies = data.ontologies || data;
+  } catch (err) {
+    showError('The list of ontologies could not be loaded.', err);
+    return;
+  }
+  const select = $('ontology-select');
+  select.replaceChildren(...state.ontologies.map((o) => {
+    const opt = document.createElement('option');
+    opt.value = o.id;
+    opt.textContent = `${o.name || o.id} (${o.stats ? o.stats.classes : '?'} classes)`;
+    return opt;
+  }));
+  select.value = selected || state.ontology;
+}
+
+$('ontology-select').addEventListener('change', (e) => loadGraph(e.target.value));
+
+$('upload').addEventListener('change', async (e) => {
+  const file = e.target.files[0];
+  if (!file) return;
+  clearError();
+  progress(0, `Uploading ${file.name}…`);
+  try {
+    const record = await upload(file, (f) => progress(f * 0.5, f < 1 ? `Uploading ${file.name}… ${Math.round(f * 100)}%` : `Reading ${file.name}…`));
+    progress(0.75, `Drawing ${record.name} (${record.stats.classes} classes)…`);
+    await refreshList(record.id);
+    await loadGraph(record.id);
+    progress(null);
+  } catch (err) {
+    progress(null);
+    const title = err.code === 'unsupported_format' ? 'Unsupported file type.'
+      : err.code === 'parse_error' ? 'The ontology could not be parsed.'
+        : err.code === 'unsafe_input' ? 'The file was refused.'
+          : err.code === 'too_large' || err.status === 413 ? 'The file is too large.'
+            : 'The ontology could not be loaded.';
+    showError(title, err);
+  } finally {
+    e.target.value = '';
+  }
+});
+
+$('views-toggle').addEventListener('click', () => {
+  const all = state.views.length > 1;
+  state.views = all ? ['classes'] : ['classes', 'individuals', 'properties'];
+  $('views-toggle').textContent = all ? '+ individuals & properties' : '− individuals & properties';
+  loadGraph(state.ontology);
+});
+
+$('export-png').addEventListener('click', () => graph.exportPNG(state.ontology));
+$('export-json').addEventListener('click', () => graph.exportJSON(state.ontology));
+
+new SearchBox({
+  input: $('search-input'),
+  button: $('search-button'),
+  list: $('search-suggestions'),
+  ontology: () => state.ontology,
+  onFocus: (hit) => { if (!graph.focus(hit.id)) showError('That class is not in the drawn graph.', ''); },
+});
+
+const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });
+new InferencePanel({
+  form: $('infer-form'),
+  result: $('infer-result'),
+  graph,
+});
+
+window.addEventListener('error', (e) => showError('Something went wrong on this page.', e.error || e.message));
+window.addEventListener('unhandledrejection', (e) => showError('Something went wrong on this page.', e.reason));
+
+refreshList('mixing').then(() => loadGraph('mixing'));
