@@ -10,8 +10,10 @@ import time
 import pyhornedowl
 import pyoxigraph as ox
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from backend.errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from backend.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
 from backend.knowledge import DEFAULT_ONTOLOGY
 from backend.ontologies.loading import FORMATS, MAX_NESTING, Loaded, detect_format, load_bytes
 from conftest import shared_path
@@ -403,3 +405,56 @@ def test_prefixes_are_reported_where_the_parser_gives_them(syntaxes):
 def test_a_utf8_byte_order_mark_is_accepted(syntaxes):
     assert load_bytes(b"\xef\xbb\xbf" + syntaxes["turtle"]).format == "turtle"
     assert load_bytes(b"\xef\xbb\xbf" + syntaxes["ofn"]).format == "ofn"
+
+
+SMALL_TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+@prefix : <http://x.org/o#> .
+<http://x.org/o> a owl:Ontology ; owl:imports <http://x.org/other> .
+:A a owl:Class ; rdfs:label "A class"@en ; rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :B ] .
+:B a owl:Class ; rdfs:subClassOf [ owl:intersectionOf ( :A [ owl:complementOf :C ] ) ] .
+:C a owl:Class . :p a owl:ObjectProperty . :a a owl:NamedIndividual , :A .
+"""
+
+
+def small_syntaxes() -> dict[str, bytes]:
+    triples = load_bytes(SMALL_TURTLE).triples
+    out = {
+        "turtle": SMALL_TURTLE,
+        "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
+        "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
+        "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
+        "trig": b"@prefix : <http://x.org/o#> .\n:g { :a :b :c . :d :e ( 1 2 ) }\n",
+        "n3": b"@prefix : <http://x.org/o#> .\n{ :a :b :c } => { :d :e :f } .\n:a :b :c .\n",
+        "entities": rdf_value("&b;x", '<!DOCTYPE rdf:RDF [<!ENTITY a "http://x.org/"><!ENTITY b "&a;y#">]>'),
+    }
+    ontology = pyhornedowl.open_ontology_from_string(out["rdfxml"].decode(), "rdf")
+    for fmt, name in (("owlxml", "owx"), ("ofn", "ofn"), ("omn", "omn")):
+        out[fmt] = ontology.save_to_string(name).encode()
+    return out
+
+
+SMALL = small_syntaxes()
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(sorted(SMALL)), st.integers(0, 10**6), st.integers(0, 10**6), st.binary(max_size=12))
+def test_any_damage_to_a_file_gives_triples_or_a_clear_refusal(fmt, a, b, junk):
+    data = SMALL[fmt]
+    i, j = sorted((a % (len(data) + 1), b % (len(data) + 1)))
+    damaged = data[:i] + junk + data[j:]
+    try:
+        loaded = load_bytes(damaged)
+    except OntologyError as exc:
+        assert exc.status in (415, 422) and exc.message.endswith(".")
+    else:
+        assert loaded.format in FORMATS and loaded.triples
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=300) | st.text(max_size=300).map(str.encode))
+def test_any_bytes_give_triples_or_a_clear_refusal(data):
+    try:
+        load_bytes(data, filename="upload.owl")
+    except OntologyError as exc:
+        assert exc.status in (415, 422) and exc.message

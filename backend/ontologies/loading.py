@@ -493,7 +493,7 @@ class _Refused(Exception):
 
 def _check_xml(data: bytes, fmt: str) -> None:
     """Well-formedness with a line number, and nesting within MAX_NESTING, before any RDF parser runs."""
-    parser = xml.parsers.expat.ParserCreate()
+    parser = xml.parsers.expat.ParserCreate("UTF-8")  # the bytes are UTF-8, whatever the declaration says
     depth = 0
 
     def start(name, attributes):
