@@ -176,6 +176,12 @@ def test_detect_format_recognises_each_syntax_without_a_name(syntaxes):
     assert detect_format(b"Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nClass: :A\n") == "omn"
 
 
+def test_braces_and_arrows_inside_literals_and_comments_do_not_make_turtle_trig_or_n3():
+    data = b'@prefix : <http://x.org/> .\n:a :b "if x => y { }" . # { => }\n'
+    assert detect_format(data) == "turtle"
+    assert load_bytes(data).format == "turtle"
+
+
 def test_the_extension_decides_when_the_content_says_nothing():
     data = b"\n<http://x.org/a> <http://x.org/b> [ <http://x.org/c> 1 ] .\n"
     assert load_bytes(data, filename="a.ttl").format == "turtle"

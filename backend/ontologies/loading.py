@@ -162,7 +162,9 @@ def _refuse_non_text(data: bytes) -> None:
     for magic, what in _MAGIC.items():
         if head.startswith(magic):
             raise UnsupportedFormatError(f"The file is {what}, not an ontology; unpack it and upload the ontology file.")
-    if head.startswith((b"\xff\xfe", b"\xfe\xff")) or (len(head) > 8 and head[1::2].count(0) > len(head) // 4):
+    half, odd, even = len(head) // 2, head[1::2].count(0), head[0::2].count(0)
+    ascii_in_utf16 = half > 4 and (odd > 0.4 * half > 8 * even or even > 0.4 * half > 8 * odd)
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")) or ascii_in_utf16:
         raise UnsupportedFormatError("The file is UTF-16 text; save it as UTF-8 and upload it again.")
     if b"\x00" in head:
         raise UnsupportedFormatError("The file is binary, not an ontology in a text syntax.")
@@ -214,6 +216,7 @@ _TURTLE = re.compile(r"^[ \t]*(?:@prefix|@base)\b|^[ \t]*(?:PREFIX|BASE)\s", re.
 _N3 = re.compile(r"=>|<=|@forAll|@forSome|@keywords")
 _TRIG = re.compile(r"^[ \t]*(?:GRAPH\s+)?(?:<[^>\s]*>|[\w.-]*:[\w.-]*|_:\S+)?\s*\{", re.M | re.I)
 _NTRIPLES = re.compile(r'(?:<[^>\s]*>|_:\S+)[ \t]+<[^>\s]*>[ \t]+(?:<[^>\s]*>|_:\S+|")')
+_LITERALS_IRIS_COMMENTS = re.compile(r'"(?:[^"\\\n]|\\.)*"|<[^<>\s]*>|#[^\n]*')
 _TURTLE_START = re.compile(r"(?:<[^>\s]*>|_:\S+|[A-Za-z][\w.-]*:\S|\[|\()")
 
 
@@ -236,9 +239,10 @@ def _sniff(data: bytes) -> str | None:
     if _OMN.search(text):
         return "omn"
     if _TURTLE.search(text) or _TURTLE_START.match(text):
-        if _N3.search(text):
+        code = _LITERALS_IRIS_COMMENTS.sub("", text)
+        if _N3.search(code):
             return "n3"
-        return "trig" if _TRIG.search(text) else "turtle"
+        return "trig" if _TRIG.search(code) else "turtle"
     return None
 
 
