@@ -464,3 +464,14 @@ def test_any_bytes_give_triples_or_a_clear_refusal(data):
         load_bytes(data, filename="upload.owl")
     except OntologyError as exc:
         assert exc.status in (415, 422) and exc.message
+
+
+def test_lang_string_literals_without_a_language_are_kept_readable():
+    # The published mixing ontology types some labels rdf:langString with no language (OWL API does this);
+    # N-Triples and SPARQL refuse such literals, so the stored copy must hold plain strings instead.
+    loaded = load_bytes(shared_path("ontologies", "reference", "mixing-original.owl").read_bytes(), filename="mixing.owl")
+    text = ox.serialize(loaded.triples, format=ox.RdfFormat.N_TRIPLES)
+    again = list(ox.parse(text, format=ox.RdfFormat.N_TRIPLES))
+    assert len(again) == len(loaded.triples)
+    labels = {t.object.value for t in loaded.triples if t.predicate.value.endswith("#label")}
+    assert "whirlstorm then horizontal" in labels

@@ -682,9 +682,28 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
 
 
+_LANG_STRING = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#langString")
+
+
+def _plain_lang_strings(triples: list[ox.Triple]) -> list[ox.Triple]:
+    """rdf:langString literals without a language tag (OWL API writes them) as plain strings.
+
+    The RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL refuse them, so the
+    stored copy could not be read back.
+    """
+    out = triples
+    for i, t in enumerate(triples):
+        o = t.object
+        if type(o) is ox.Literal and o.language is None and o.datatype == _LANG_STRING:
+            if out is triples:
+                out = list(triples)
+            out[i] = ox.Triple(t.subject, t.predicate, ox.Literal(o.value))
+    return out
+
+
 def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str]) -> Loaded:
     """The Loaded record, with duplicates dropped and the ontology header read."""
-    triples = list(dict.fromkeys(triples))
+    triples = list(dict.fromkeys(_plain_lang_strings(triples)))
     ontology_iri = None
     imports: list[str] = []
     for t in triples:

@@ -432,6 +432,172 @@ _DOCUMENT = {
 }
 
 
+# ---- the graph, search and query builder
+
+_ID = {"name": "id", "in": "path", "required": True, "schema": {"type": "string"}, "description": "The ontology's id; the bundled one is mixing."}
+_ERRORS = {"400": {"$ref": "#/components/responses/Error"}, "404": {"$ref": "#/components/responses/Error"}}
+
+
+def _json(ref: str, description: str) -> dict:
+    return {"description": description, "content": {"application/json": {"schema": {"$ref": f"#/components/schemas/{ref}"}}}}
+
+
+_GRAPH_PATHS = {
+    "/api/ontologies/{id}/graph": {
+        "get": {
+            "operationId": "graph",
+            "summary": "The compact graph in vis-network's shape: named classes, class expressions as AND/OR/NOT/ONE OF nodes, restrictions as labelled edges, never a blank node.",
+            "parameters": [_ID, {"name": "views", "in": "query", "required": False, "schema": {"type": "string", "pattern": "^(classes|individuals|properties)(,(classes|individuals|properties))*$"},
+                                 "description": "Comma-separated extra views: individuals, properties (classes are always shown)."}],
+            "responses": {"200": _json("Graph", "Nodes with server-computed positions, edges, the groups for a legend, and stats."), **_ERRORS},
+        }
+    },
+    "/api/ontologies/{id}/search": {
+        "get": {
+            "operationId": "search",
+            "summary": "Named classes matching q, best first (exact, prefix, word, then fuzzy), each with its parents and children.",
+            "parameters": [_ID, {"name": "q", "in": "query", "required": False, "schema": {"type": "string", "maxLength": 200}},
+                           {"name": "limit", "in": "query", "required": False, "schema": {"type": "integer", "minimum": 1, "maximum": 100}}],
+            "responses": {"200": _json("SearchResults", "The hits."), **_ERRORS},
+        }
+    },
+    "/api/ontologies/{id}/query/subjects": {
+        "get": {
+            "operationId": "querySubjects",
+            "summary": "Classes that have at least one outgoing edge, optionally filtered by a label prefix or word.",
+            "parameters": [_ID, {"name": "q", "in": "query", "required": False, "schema": {"type": "string", "maxLength": 200}},
+                           {"name": "limit", "in": "query", "required": False, "schema": {"type": "integer", "minimum": 1, "maximum": 5000}}],
+            "responses": {"200": _json("Subjects", "The subjects."), **_ERRORS},
+        }
+    },
+    "/api/ontologies/{id}/query/predicates": {
+        "get": {
+            "operationId": "queryPredicates",
+            "summary": "The predicates on a subject's outgoing edges (the subject may be a class or an expression node).",
+            "parameters": [_ID, {"name": "subject", "in": "query", "required": True, "schema": {"type": "string", "minLength": 1}}],
+            "responses": {"200": _json("Predicates", "The predicates with how many objects each has."), **_ERRORS},
+        }
+    },
+    "/api/ontologies/{id}/query/objects": {
+        "get": {
+            "operationId": "queryObjects",
+            "summary": "The nodes a subject reaches by a predicate.",
+            "parameters": [_ID, {"name": "subject", "in": "query", "required": True, "schema": {"type": "string", "minLength": 1}},
+                           {"name": "predicate", "in": "query", "required": True, "schema": {"type": "string", "minLength": 1}}],
+            "responses": {"200": _json("Objects", "The objects."), **_ERRORS},
+        }
+    },
+    "/api/ontologies/{id}/query": {
+        "post": {
+            "operationId": "queryViews",
+            "summary": "Chosen triples into views: one for the class hierarchy, one per class expression, each with its subgraph and a SPARQL ASK query that is true on the ontology.",
+            "parameters": [_ID],
+            "requestBody": {"required": True, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/QueryRequest"}}}},
+            "responses": {"200": _json("QueryViews", "The views."), **_ERRORS, "415": {"$ref": "#/components/responses/Error"}},
+        }
+    },
+}
+
+_VIS_NODE = {
+    "type": "object",
+    "required": ["id", "label", "group", "kind"],
+    "properties": {
+        "id": {"type": "string", "not": {"pattern": "^_:"}},
+        "label": {"type": "string"},
+        "group": {"type": "string"},
+        "kind": {"enum": ["class", "thing", "expression", "value", "datatype", "individual", "property"]},
+        "iri": {"type": "string"},
+        "title": {"type": "string"},
+        "shape": {"type": "string"},
+        "x": {"type": "number"},
+        "y": {"type": "number"},
+    },
+}
+_VIS_EDGE = {
+    "type": "object",
+    "required": ["id", "from", "to", "label", "kind"],
+    "properties": {
+        "id": {"type": "string"}, "from": {"type": "string"}, "to": {"type": "string"}, "label": {"type": "string"},
+        "kind": {"enum": ["subClassOf", "equivalentClass", "implicit", "restriction", "operand", "type", "subPropertyOf"]},
+        "dashes": {"type": "boolean"}, "arrows": {"type": "string"},
+    },
+}
+_BRIEF = {"type": "object", "required": ["id", "label"], "properties": {"id": {"type": "string"}, "label": {"type": "string"}}}
+_PICK = {
+    "type": "object",
+    "required": ["id", "label", "kind", "group"],
+    "properties": {"id": {"type": "string"}, "label": {"type": "string"}, "kind": {"type": "string"}, "group": {"type": "string"}, "iri": {"type": ["string", "null"]}},
+}
+_TRIPLE = {
+    "type": "object",
+    "required": ["subject", "predicate", "object"],
+    "properties": {"subject": {"type": "string"}, "predicate": {"type": "string"}, "object": {"type": "string"}},
+}
+_GRAPH_SCHEMAS = {
+    "Graph": {
+        "type": "object",
+        "required": ["nodes", "edges", "groups", "stats"],
+        "properties": {
+            "nodes": {"type": "array", "items": _VIS_NODE},
+            "edges": {"type": "array", "items": _VIS_EDGE},
+            "groups": {"type": "object", "additionalProperties": {"type": "object", "required": ["label"], "properties": {"label": {"type": "string"}, "iri": {"type": "string"}, "classes": {"type": "integer"}}}},
+            "stats": {"type": "object", "required": ["triples", "classes", "nodes", "edges"], "additionalProperties": {"type": "integer"}},
+        },
+    },
+    "SearchResults": {
+        "type": "object",
+        "required": ["query", "hits"],
+        "properties": {
+            "query": {"type": "string"},
+            "hits": {"type": "array", "items": {
+                "type": "object",
+                "required": ["id", "label", "score", "match", "parents", "children"],
+                "properties": {
+                    "id": {"type": "string"}, "label": {"type": "string"}, "iri": {"type": ["string", "null"]}, "group": {"type": "string"},
+                    "score": {"type": "number"}, "match": {"enum": ["exact", "prefix", "word", "fuzzy"]},
+                    "parents": {"type": "array", "items": _BRIEF}, "children": {"type": "array", "items": _BRIEF},
+                },
+            }},
+        },
+    },
+    "Subjects": {"type": "object", "required": ["subjects"], "properties": {"subjects": {"type": "array", "items": _PICK}}},
+    "Predicates": {
+        "type": "object",
+        "required": ["subject", "predicates"],
+        "properties": {"subject": {"type": "string"}, "predicates": {"type": "array", "items": {
+            "type": "object", "required": ["predicate", "kind", "objects"],
+            "properties": {"predicate": {"type": "string"}, "kind": {"type": "string"}, "objects": {"type": "integer", "minimum": 1}},
+        }}},
+    },
+    "Objects": {
+        "type": "object",
+        "required": ["subject", "predicate", "objects"],
+        "properties": {"subject": {"type": "string"}, "predicate": {"type": "string"}, "objects": {"type": "array", "items": _PICK}},
+    },
+    "QueryRequest": {
+        "type": "object",
+        "required": ["triples"],
+        "properties": {"triples": {"type": "array", "items": _TRIPLE, "minItems": 1, "maxItems": 200}},
+    },
+    "QueryViews": {
+        "type": "object",
+        "required": ["views"],
+        "properties": {"views": {"type": "array", "items": {
+            "type": "object",
+            "required": ["kind", "title", "nodes", "edges", "triples", "sparql"],
+            "properties": {
+                "kind": {"enum": ["hierarchy", "expression"]}, "title": {"type": "string"},
+                "nodes": {"type": "array", "items": _VIS_NODE}, "edges": {"type": "array", "items": _VIS_EDGE},
+                "triples": {"type": "array", "items": _TRIPLE}, "sparql": {"type": "string", "pattern": "ASK"},
+            },
+        }}},
+    },
+}
+
+_DOCUMENT["paths"].update(_GRAPH_PATHS)
+_DOCUMENT["components"]["schemas"].update(_GRAPH_SCHEMAS)
+
+
 def openapi_document() -> dict:
     """A fresh copy of the OpenAPI document."""
     return deepcopy(_DOCUMENT)
