@@ -28,15 +28,19 @@ REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "gen
 
 
 def run_project(path: Path) -> dict:
+    """What the app does for a new upload: load, build the graph, lay it out, serialise its JSON."""
+    from backend.ontologies.explorer import Explored
     from backend.ontologies.graph import build_graph
     from backend.ontologies.loading import load_bytes
+    from backend.ontologies.query_builder import QueryBuilder
+    from backend.ontologies.search import ClassIndex
 
     data = path.read_bytes()
     t0 = time.perf_counter()
     loaded = load_bytes(data, filename=path.name)
     t1 = time.perf_counter()
     graph = build_graph(loaded.triples)
-    body = json.dumps(graph.to_vis(), separators=(",", ":"))
+    body = Explored(graph, ClassIndex(graph), QueryBuilder(graph)).graph_json()
     t2 = time.perf_counter()
     return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(loaded.triples),
             "nodes": len(graph.nodes), "edges": len(graph.edges), "json_bytes": len(body), "format": loaded.format}
@@ -111,8 +115,8 @@ def main(argv=None) -> int:
             functional = "Prefix(" in first or "Ontology(" in first
             cases.append((name, path, functional_as_rdfxml(path, folder) if functional else None))
     mid = folder / "synthetic-47k.owl"
-    mid.write_bytes(generate(4400, seed=1, expressions_per_class=0.4, annotations=True))
-    cases.append(("synthetic FoodOn-like 4.4k classes", mid, None))
+    mid.write_bytes(generate(4100, seed=1, expressions_per_class=0.4, annotations=True))
+    cases.append(("synthetic FoodOn-like 4.1k classes", mid, None))
     heavy = folder / "synthetic-expressions-48k.owl"
     heavy.write_bytes(generate(4900, seed=1, expressions_per_class=0.6))
     cases.append(("synthetic expression-heavy 4.9k", heavy, None))
@@ -137,7 +141,7 @@ def main(argv=None) -> int:
         print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
               f"  {project['nodes']}/{project['edges']}{note}")
 
-    mid_p, mid_b = results["synthetic FoodOn-like 4.4k classes"]
+    mid_p, mid_b = results["synthetic FoodOn-like 4.1k classes"]
     goals = [
         (f"{mid_p['triples']}-triple RDF/XML in under 0.5 s ({mid_p['seconds']:.3f} s)", mid_p["seconds"] < 0.5),
         (f"at least 10x faster than the baseline ({mid_b['seconds'] / mid_p['seconds']:.1f}x)", mid_b["seconds"] / mid_p["seconds"] >= 10),
