@@ -1,0 +1,1 @@
+"""Motion trajectories and the headless PyBullet simulation of an inferred task tree."""
