@@ -143,7 +143,8 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
             raise OntologyParseError(
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
             )
-        return _loaded(fmt, triples, prefixes)
+        # Only a file that names rdf:langString can hold one without a language; most never do.
+        return _loaded(fmt, triples, prefixes, lang_strings=fmt in _HORNED or b"langString" in data)
     first = errors[0]
     message = first.message
     if len(candidates) > 1:
@@ -701,9 +702,9 @@ def _plain_lang_strings(triples: list[ox.Triple]) -> list[ox.Triple]:
     return out
 
 
-def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str]) -> Loaded:
+def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str], *, lang_strings: bool = True) -> Loaded:
     """The Loaded record, with duplicates dropped and the ontology header read."""
-    triples = list(dict.fromkeys(_plain_lang_strings(triples)))
+    triples = list(dict.fromkeys(_plain_lang_strings(triples) if lang_strings else triples))
     ontology_iri = None
     imports: list[str] = []
     for t in triples:
