@@ -54,6 +54,7 @@ OPERATOR_SPARQL = {"AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl
 EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
                          *RESTRICTION_KINDS, *OPERATORS}
 VIEWS = ("classes", "individuals", "properties")
+_RELEVANT = frozenset(EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY})
 
 PREFIXES = (
     "PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>\n"
@@ -217,11 +218,14 @@ class _Builder:
         types, blanks, labels, prefs, comments = self.types, self.blank, self.labels, self.pref, self.comments
         sub_append, eq_append, subprop_append = self.sub.append, self.eq.append, self.subprops.append
         expression_predicates = EXPRESSION_PREDICATES
+        relevant = _RELEVANT
         count = 0
         for t in triples:
             count += 1
-            s_term = t.subject
             p = t.predicate.value
+            if p not in relevant:
+                continue  # synonyms, cross-references and other annotations: most triples of big ontologies
+            s_term = t.subject
             o_term = t.object
             s_kind = type(s_term)
             o_kind = type(o_term)
