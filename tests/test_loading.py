@@ -100,8 +100,8 @@ def server():
     s.httpd.shutdown()
 
 
-def test_formats_are_the_nine_syntaxes():
-    assert set(FORMATS) == {"rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig", "owlxml", "ofn", "omn"}
+def test_formats_are_the_nine_syntaxes_and_obo():
+    assert set(FORMATS) == {"rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig", "owlxml", "ofn", "omn", "obo"}
 
 
 @pytest.mark.parametrize("name, fmt, min_classes", [
@@ -475,3 +475,34 @@ def test_lang_string_literals_without_a_language_are_kept_readable():
     assert len(again) == len(loaded.triples)
     labels = {t.object.value for t in loaded.triples if t.predicate.value.endswith("#label")}
     assert "whirlstorm then horizontal" in labels
+
+
+OBO = b"""format-version: 1.2
+ontology: food
+
+[Term]
+id: FOOD:0000001
+name: food
+
+[Term]
+id: FOOD:0000002
+name: dairy food
+is_a: FOOD:0000001 ! food
+synonym: "dairy product" EXACT []
+"""
+
+
+@pytest.mark.parametrize("filename", ["food.obo", "food.owl", None])
+def test_obo_flat_files_load_by_content(filename):
+    loaded = load_bytes(OBO, filename=filename)
+    assert loaded.format == "obo"
+    subclass = [t for t in loaded.triples if t.predicate.value.endswith("#subClassOf")]
+    assert [(t.subject.value.rsplit("/", 1)[-1], t.object.value.rsplit("/", 1)[-1]) for t in subclass] == [("FOOD_0000002", "FOOD_0000001")]
+
+
+def test_broken_obo_is_a_clear_parse_error():
+    from backend.errors import OntologyParseError
+
+    with pytest.raises(OntologyParseError) as info:
+        load_bytes(OBO.replace(b"[Term]\nid: FOOD:0000002", b"[Term\nid FOOD:0000002"), filename="food.obo")
+    assert info.value.fields["format"] == "obo"

@@ -36,6 +36,7 @@ FORMATS = MappingProxyType({
     "owlxml": "OWL/XML",
     "ofn": "OWL functional syntax",
     "omn": "Manchester syntax",
+    "obo": "OBO flat file format",
 })
 
 # Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
@@ -57,7 +58,7 @@ _RDF_FORMATS = {
     "jsonld": ox.RdfFormat.JSON_LD,
     "trig": ox.RdfFormat.TRIG,
 }
-_HORNED = {"owlxml": "owx", "ofn": "ofn", "omn": "omn"}
+_HORNED = {"owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
 _FAMILY = {
     "rdfxml": ("rdfxml", "owlxml"),
     "owlxml": ("owlxml", "rdfxml"),
@@ -68,6 +69,7 @@ _FAMILY = {
     "jsonld": ("jsonld",),
     "ofn": ("ofn", "omn"),
     "omn": ("omn", "ofn"),
+    "obo": ("obo",),
 }
 _EXTENSIONS = {
     ".owl": ("rdfxml", "owlxml", "ofn"),
@@ -82,6 +84,7 @@ _EXTENSIONS = {
     ".owx": ("owlxml",),
     ".ofn": ("ofn",),
     ".omn": ("omn",),
+    ".obo": ("obo",),
 }
 
 _RDF_NS = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
@@ -213,6 +216,8 @@ _OFN = re.compile(r"^[ \t]*(?:Prefix|Ontology)\s*\(", re.M)
 _OMN = re.compile(
     r"^[ \t]*(?:Prefix|Ontology|Class|ObjectProperty|DataProperty|AnnotationProperty|Individual|Datatype):(?:\s|$)", re.M
 )
+# OBO's header tags are lower case ("format-version: 1.2"), Manchester's keywords capitalised.
+_OBO = re.compile(r"^(?:format-version|data-version|ontology|default-namespace|subsetdef|synonymtypedef|idspace):[ \t]|^\[Term\]\s*$", re.M)
 _TURTLE = re.compile(r"^[ \t]*(?:@prefix|@base)\b|^[ \t]*(?:PREFIX|BASE)\s", re.M | re.I)
 _N3 = re.compile(r"=>|<=|@forAll|@forSome|@keywords")
 _TRIG = re.compile(r"^[ \t]*(?:GRAPH\s+)?(?:<[^>\s]*>|[\w.-]*:[\w.-]*|_:\S+)?\s*\{", re.M | re.I)
@@ -235,6 +240,8 @@ def _sniff(data: bytes) -> str | None:
         return "jsonld" if re.match(r"\{\s*(?:\"|\}|$)", text) else "trig"
     if text.startswith("[") and re.match(r"\[\s*(?:\{|\"|\]|$)", text):
         return "jsonld"
+    if _OBO.match(text) or (_OBO.search(text) and "[Term]" in text):
+        return "obo"
     if _OFN.search(text):
         return "ofn"
     if _OMN.search(text):
@@ -630,13 +637,13 @@ def _xml_prefixes(data: bytes) -> dict[str, str]:
 
 
 def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
-    """An OWL/XML, functional or Manchester file read by py-horned-owl, turned into RDF triples."""
+    """An OWL/XML, functional, Manchester or OBO file read by py-horned-owl, turned into RDF triples."""
     if fmt == "ofn":
         depth = _bracket_depth(data, b"()")
     elif fmt == "omn":
         depth = _manchester_depth(data)
     else:
-        depth = 0  # OWL/XML was measured by expat already
+        depth = 0  # OWL/XML was measured by expat already; OBO stanzas do not nest
     if depth > MAX_NESTING:
         raise _too_deep(fmt)
     text = data.decode("utf-8")
