@@ -22,7 +22,8 @@ from backend.web import api_bp, pages_bp, register_error_handlers
 
 def create_app(test_config: dict | None = None) -> Flask:
     """Build the app; test_config overrides the defaults and the instance config file."""
-    instance_path = (test_config or {}).get("INSTANCE_PATH")
+    # Where uploads, results and the session key live; MIXING_INSTANCE_PATH sets it for deployments.
+    instance_path = (test_config or {}).get("INSTANCE_PATH") or os.environ.get("MIXING_INSTANCE_PATH")
     app = Flask(__name__, instance_relative_config=True,
                 instance_path=str(Path(instance_path).resolve()) if instance_path else None)
     app.config.from_mapping(
