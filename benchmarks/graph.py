@@ -25,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 SHARED = ROOT.parent / "shared" / "ontologies"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from goals import report  # noqa: E402
 import hpo  # noqa: E402
 REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl"]
 
@@ -161,10 +162,7 @@ def main(argv=None) -> int:
         ]
         if "seconds" in big_b:
             print(f"\n500k baseline: {big_b['seconds']:.1f} s, {big_b['peak_mb']:.0f} MB; ratio {big_b['seconds'] / big_p['seconds']:.1f}x")
-    print()
-    for text, ok in goals:
-        print(f"goal {'met ' if ok else 'MISSED'}  {text}")
-    return 0 if all(ok for _, ok in goals) else 1
+    return report(goals)
 
 
 if __name__ == "__main__":

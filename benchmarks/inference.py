@@ -20,6 +20,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from goals import report  # noqa: E402
 sys.path.insert(0, str(ROOT))
 
 from werkzeug.serving import WSGIRequestHandler, make_server  # noqa: E402
@@ -166,10 +168,7 @@ def main(argv=None) -> int:
         ("p50 under 1 ms in-process", percentile(fast, 50) < 1e-3),
         ("exactly one answer every time", single == len(cases)),
     ]
-    print()
-    for text, ok in goals:
-        print(f"goal {'met ' if ok else 'MISSED'}  {text}")
-    return 0 if all(ok for _, ok in goals) else 1
+    return report(goals)
 
 
 if __name__ == "__main__":

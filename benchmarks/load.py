@@ -27,6 +27,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from goals import report  # noqa: E402
 
 INFER = [
     {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"},
@@ -182,10 +184,7 @@ def main(argv=None) -> int:
         (f"p99 under 50 ms ({infer['p99']:.1f} ms)", infer["p99"] < 50),
         ("no errors", all(r["errors"] == 0 and r["status"] == 0 for _, r in rows)),
     ]
-    print()
-    for text, ok in goals:
-        print(f"goal {'met ' if ok else 'MISSED'}  {text}")
-    return 0 if all(ok for _, ok in goals) else 1
+    return report(goals)
 
 
 if __name__ == "__main__":

@@ -555,11 +555,7 @@ class _Builder:
         g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, f"owl:Thing\n{THING}", _iri(THING))
         for iri in sorted(declared):
             self.class_node(iri)
-        for s, o in self.sub:
-            if isinstance(o, str) and not o.startswith("_:"):
-                self.class_node(s)
-                self.class_node(o)
-        for s, o in self.eq:
+        for s, o in (*self.sub, *self.eq):
             if isinstance(o, str) and not o.startswith("_:"):
                 self.class_node(s)
                 self.class_node(o)
