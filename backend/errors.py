@@ -11,17 +11,25 @@
     ├── ReasonerError                the OWL reasoner failed on a request (500 reasoner_failed)
     │   └── ReasonerUnavailableError no Java runtime for HermiT (503 reasoner_unavailable)
     ├── KnowledgeBaseError           the ontology file cannot serve as a knowledge base (500 knowledge_base_invalid)
-    └── OntologyError                an uploaded ontology or a question about one
-        ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
-        ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
-        ├── UnsafeInputError         entity bombs, external entities or DTDs (422 unsafe_input)
-        ├── UploadTooLargeError      over the configured size (413 too_large)
-        ├── OntologyNotFoundError    no ontology with that id (404 ontology_not_found)
-        ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
-        ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
-        ├── QueryRefusedError        updates, SERVICE, anything not read-only (400 query_refused)
-        ├── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
-        └── QueryAbortedError        a query that stopped its worker, e.g. out of memory (422 query_aborted)
+    ├── OntologyError                an uploaded ontology or a question about one
+    │   ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
+    │   ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
+    │   ├── UnsafeInputError         entity bombs, external entities or DTDs (422 unsafe_input)
+    │   ├── UploadTooLargeError      over the configured size (413 too_large)
+    │   ├── OntologyNotFoundError    no ontology with that id (404 ontology_not_found)
+    │   ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
+    │   ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
+    │   ├── QueryRefusedError        updates, SERVICE, anything not read-only (400 query_refused)
+    │   ├── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
+    │   └── QueryAbortedError        a query that stopped its worker, e.g. out of memory (422 query_aborted)
+    └── SimulationError              a simulation that cannot start or did not finish (500 simulation_failed)
+        ├── InfeasibleMotionError    the tool does not fit the motion in the container (422 infeasible_motion, with the numbers)
+        ├── QueueFullError           too many simulations waiting already (429 queue_full, with limit)
+        ├── SimulationNotFoundError  no simulation with that id (404 simulation_not_found)
+        ├── SimulationNotReadyError  its files exist once it is done (404 simulation_not_ready, with status)
+        ├── PhaseFailedError         a phase of the plan could not do its job (500 phase_failed, with phase and phases)
+        ├── SimulationTimeoutError   the worker ran past its time limit and was stopped (500 simulation_timeout, with limit_s)
+        └── WorkerDiedError          the worker process ended without a result (500 worker_died, with exit_code)
 
 Every error turns into ``{"error": {"code", "message", ...fields}}`` through ``to_dict``.
 """
@@ -53,6 +61,14 @@ __all__ = [
     "QueryRefusedError",
     "QueryTimeoutError",
     "QueryAbortedError",
+    "SimulationError",
+    "InfeasibleMotionError",
+    "QueueFullError",
+    "SimulationNotFoundError",
+    "SimulationNotReadyError",
+    "PhaseFailedError",
+    "SimulationTimeoutError",
+    "WorkerDiedError",
 ]
 
 
@@ -213,3 +229,56 @@ class QueryAbortedError(OntologyError):
 
     status = 422
     code = "query_aborted"
+
+
+class SimulationError(MixingError):
+    """Base of the errors about simulations: refused, missing, or stopped on the way."""
+
+    status = 500
+    code = "simulation_failed"
+
+
+class InfeasibleMotionError(SimulationError):
+    """The tool does not fit the motion in the container, and the request did not insist."""
+
+    status = 422
+    code = "infeasible_motion"
+
+
+class QueueFullError(SimulationError):
+    """As many simulations are waiting as the server allows."""
+
+    status = 429
+    code = "queue_full"
+
+
+class SimulationNotFoundError(SimulationError):
+    """No simulation has that id."""
+
+    status = 404
+    code = "simulation_not_found"
+
+
+class SimulationNotReadyError(SimulationError):
+    """A simulation's pictures are asked for before it is done."""
+
+    status = 404
+    code = "simulation_not_ready"
+
+
+class PhaseFailedError(SimulationError):
+    """A phase of the plan could not do its job; the run stopped there."""
+
+    code = "phase_failed"
+
+
+class SimulationTimeoutError(SimulationError):
+    """The worker ran past its time limit and was stopped."""
+
+    code = "simulation_timeout"
+
+
+class WorkerDiedError(SimulationError):
+    """The worker process ended (crashed or was killed) without leaving a result."""
+
+    code = "worker_died"
