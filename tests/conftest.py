@@ -65,3 +65,76 @@ def validate(openapi):
         Draft202012Validator(schema).validate(instance)
 
     return check
+
+
+# ---- the page in headless Chromium (tests/chromium.py)
+
+BENIGN_HTTP = "Failed to load resource: the server responded with a status of "
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "http_errors(*statuses): error statuses a page test provokes on purpose (Chromium logs each one)"
+    )
+
+
+@pytest.fixture(scope="session")
+def live_server(tmp_path_factory):
+    """The app on a loopback port for the whole session, with an instance folder of its own."""
+    from chromium import serve
+
+    app = create_app({"ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path_factory.mktemp("live") / "instance")})
+    with serve(app) as url:
+        yield url
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    from chromium import launch
+
+    with sync_playwright() as playwright:
+        try:
+            chromium = launch(playwright)
+        except FileNotFoundError as exc:
+            pytest.fail(str(exc), pytrace=False)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture
+def page(browser, live_server, request):
+    """A new browser context (its own session cookie) on the live server; a JavaScript or console error fails the test."""
+    from chromium import VIEWPORT
+
+    marker = request.node.get_closest_marker("http_errors")
+    expected = {f"{BENIGN_HTTP}{status} " for status in (marker.args if marker else ())}
+    problems: list[str] = []
+
+    def console(message):
+        # Chromium logs every 4xx answer as a console error, also the ones the test asks for on purpose
+        if message.type == "error" and not any(message.text.startswith(e) for e in expected):
+            problems.append(f"console error: {message.text} ({message.location.get('url')})")
+
+    context = browser.new_context(base_url=live_server, viewport=VIEWPORT, accept_downloads=True)
+    context.set_default_timeout(10_000)
+    tab = context.new_page()
+    tab.on("console", console)
+    tab.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))
+    request.node.browser_problems = problems
+    yield tab
+    context.close()
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    result = yield
+    problems = getattr(item, "browser_problems", None)
+    if problems is not None:
+        tab = item.funcargs.get("page")
+        if tab is not None and not tab.is_closed():
+            tab.evaluate("0")  # a round trip delivers the console events still on their way
+        if problems:
+            pytest.fail("The page reported errors:\n" + "\n".join(problems), pytrace=False)
+    return result

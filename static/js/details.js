@@ -8,7 +8,7 @@ export function renderDetails(panel, graph, id, onFocus) {
   const byId = new Map(data.nodes.map((n) => [n.id, n]));
   const link = (nid) => {
     const n = byId.get(nid);
-    return h('a', { onclick: () => onFocus(nid), 'data-id': nid }, n ? n.label : nid);
+    return h('a', { href: '#', onclick: (e) => { e.preventDefault(); onFocus(nid); }, 'data-id': nid }, n ? n.label : nid);
   };
   const parents = [];
   const children = [];

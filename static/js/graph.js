@@ -32,7 +32,7 @@ export function visOptions(count, colours, { mini = false } = {}) {
     layout: { improvedLayout: false },
     physics: big ? false : {
       solver: 'barnesHut',
-      barnesHut: { gravitationalConstant: -9000, springLength: 140, springConstant: 0.03, avoidOverlap: 0.3 },
+      barnesHut: { gravitationalConstant: -2500, springLength: 90, springConstant: 0.03, avoidOverlap: 0.3 },
       stabilization: { enabled: true, iterations: mini ? 120 : 250, updateInterval: 50, fit: true },
     },
     nodes: {
@@ -43,7 +43,7 @@ export function visOptions(count, colours, { mini = false } = {}) {
     edges: {
       smooth: false, width: 1, color: { color: '#9aa5b1', highlight: '#2f6fde', hover: '#2f6fde' },
       font: { size: 11, align: 'middle', color: '#4b5563', strokeWidth: 3, strokeColor: '#ffffff' },
-      scaling: { min: 1, max: 1, label: { enabled: true, min: 11, max: 11, drawThreshold: big ? 9 : 4 } },
+      scaling: { min: 1, max: 1, label: { enabled: true, min: 11, max: 11, drawThreshold: big ? 9 : 6 } },
       arrows: { to: { enabled: false, scaleFactor: 0.5 } },
     },
     interaction: { hover: !big, tooltipDelay: 250, hideEdgesOnDrag: big, hideEdgesOnZoom: big, keyboard: { enabled: true, bindToWindow: false }, multiselect: true },
@@ -147,6 +147,10 @@ export class GraphView {
     this.data = data;
     this.colours = groupColours(data.groups);
     const styled = styleData(data);
+    if (styled.nodes.length <= SMALL_GRAPH) {
+      // the server spaces its radial layout for big graphs; started closer, the physics run settles at a readable zoom
+      for (const n of styled.nodes) if (typeof n.x === 'number') { n.x *= 0.3; n.y *= 0.3; }
+    }
     this.nodes = new vis.DataSet(styled.nodes);
     this.edges = new vis.DataSet(styled.edges);
     const options = visOptions(styled.nodes.length, this.colours);

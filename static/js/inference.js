@@ -111,6 +111,7 @@ export class InferencePanel {
       h('details', {}, h('summary', {}, 'Why'), h('ul', { 'data-testid': 'infer-explanation' }, a.explanation.map((e) => h('li', {}, e)))),
     );
     this.drawGraph(a);
+    this.result.scrollIntoView({ block: 'start' }); // the answer sits below the form
   }
 
   drawGraph(a) {

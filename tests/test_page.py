@@ -1,0 +1,373 @@
+"""The page in headless Chromium, used as a person would: graph, details, search, upload, query builder, inference, export."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+
+import pyhornedowl
+import pyoxigraph as ox
+import pytest
+from playwright.sync_api import expect
+
+from backend.ontologies.loading import load_bytes
+from chromium import screenshot
+from conftest import shared_path
+
+MIX = "http://www.ease-crc.org/ont/mixing#"
+READY = "[data-testid=graph][data-state=ready]"
+PNG_HEAD = b"\x89PNG\r\n\x1a\n"
+
+KITCHEN = b"""@prefix : <http://example.org/kitchen#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+<http://example.org/kitchen> a owl:Ontology .
+:Utensil a owl:Class ; rdfs:label "utensil" .
+:Ladle a owl:Class ; rdfs:label "ladle" ; rdfs:subClassOf :Utensil ;
+  rdfs:comment "A deep spoon with a long handle." .
+:Spatula a owl:Class ; rdfs:label "spatula" ; rdfs:subClassOf :Utensil .
+:Soup a owl:Class ; rdfs:label "soup" .
+:servedWith a owl:ObjectProperty .
+:Soup rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :servedWith ; owl:someValuesFrom :Ladle ] .
+"""
+
+
+def kitchen_syntaxes() -> dict[str, tuple[str, bytes]]:
+    """The small kitchen ontology as a file in each syntax the backend reads: (file name, bytes)."""
+    triples = load_bytes(KITCHEN, filename="kitchen.ttl").triples
+    graph = ox.NamedNode("http://example.org/kitchen/graph")
+    files = {
+        "turtle": ("kitchen.ttl", KITCHEN),
+        "ntriples": ("kitchen.nt", ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES)),
+        "n3": ("kitchen.n3", ox.serialize(triples, format=ox.RdfFormat.N3)),
+        "jsonld": ("kitchen.jsonld", ox.serialize(triples, format=ox.RdfFormat.JSON_LD)),
+        "trig": ("kitchen.trig", ox.serialize([ox.Quad(t.subject, t.predicate, t.object, graph) for t in triples],
+                                              format=ox.RdfFormat.TRIG)),
+    }
+    rdfxml = ox.serialize(triples, format=ox.RdfFormat.RDF_XML)
+    files["rdfxml"] = ("kitchen.rdf", rdfxml)
+    ontology = pyhornedowl.open_ontology_from_string(rdfxml.decode(), "rdf")
+    for fmt, name in (("owlxml", "owx"), ("omn", "omn")):
+        files[fmt] = (f"kitchen.{name}", ontology.save_to_string(name).encode())
+    return files
+
+
+def open_graph(page):
+    page.goto("/")
+    page.wait_for_selector(READY)
+    page.wait_for_selector("[data-testid=infer-form][data-ready=true]", state="attached")
+
+
+def node_point(page, node_id: str) -> tuple[float, float]:
+    """Where a node is drawn, in page coordinates."""
+    dom = page.evaluate(
+        """id => { const n = window.graphView.network;
+                   return n.canvasToDOM(n.getPositions([id])[id]); }""",
+        node_id,
+    )
+    box = page.get_by_test_id("graph").bounding_box()
+    return box["x"] + dom["x"], box["y"] + dom["y"]
+
+
+def selected(page) -> set[str]:
+    return set(page.evaluate("window.graphView.network.getSelectedNodes()"))
+
+
+def upload(page, name: str, data: bytes, mime: str = "application/octet-stream") -> dict:
+    """Choose a file in the page's file input; the API's answer to the upload."""
+    with page.expect_response(lambda r: r.url.endswith("/api/ontologies") and r.request.method == "POST") as answer:
+        page.get_by_test_id("upload").set_input_files({"name": name, "mimeType": mime, "buffer": data})
+    return answer.value.json()
+
+
+def drawn(page, ontology_id: str) -> None:
+    """Wait until the page shows the given ontology's graph and has finished loading it."""
+    page.wait_for_function(
+        """id => document.querySelector('[data-testid=ontology-select]').value === id
+                 && document.querySelector('[data-testid=graph]').dataset.state === 'ready'
+                 && document.querySelector('[data-testid=progress]').hidden""",
+        arg=ontology_id,
+    )
+
+
+# ---- graph
+
+
+def test_the_mixing_graph_is_drawn_with_its_legend_within_two_seconds(page):
+    start = time.perf_counter()
+    page.goto("/", wait_until="commit")
+    page.wait_for_selector(READY, timeout=5000)
+    elapsed = time.perf_counter() - start
+    metrics = page.evaluate("window.graphView.metrics")
+    assert elapsed < 2.0, f"ready {elapsed:.2f} s after navigation"
+    assert metrics["started"] + metrics["ready"] < 2000  # from navigation start, by the page's own clock
+    canvas = page.locator("[data-testid=graph] canvas")
+    expect(canvas).to_be_visible()
+    assert canvas.bounding_box()["width"] > 600
+    inked = page.evaluate("""() => { const c = document.querySelector('[data-testid=graph] canvas');
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0; for (let i = 3; i < d.length; i += 4) if (d[i] > 0) n++; return n; }""")
+    assert inked > 5000, "the canvas is blank"
+    legend = page.get_by_test_id("legend")
+    for group in ("Tasks", "Motions", "Containers", "Tools", "Liquid ingredients"):
+        expect(legend).to_contain_text(group)
+    expect(page.get_by_test_id("graph-status")).to_contain_text("67 classes")
+    expect(page.get_by_test_id("ontology-select")).to_have_value("mixing")
+    screenshot(page, "graph")
+
+
+def test_hovering_a_node_shows_its_title_and_clicking_it_shows_its_details(page):
+    open_graph(page)
+    x, y = node_point(page, f"{MIX}Whisk")
+    page.mouse.move(x, y)
+    tooltip = page.locator(".vis-tooltip")
+    expect(tooltip).to_be_visible()
+    expect(tooltip).to_contain_text(f"{MIX}Whisk")
+    page.mouse.click(x, y)
+    details = page.get_by_test_id("node-details")
+    expect(details.locator("h2")).to_have_text("whisk")
+    expect(page.get_by_test_id("node-iri")).to_have_text(f"{MIX}Whisk")
+    expect(page.get_by_test_id("node-parents")).to_have_text("kitchen tool")
+    expect(page.get_by_test_id("node-restrictions")).to_contain_text("default_dimension_x value 0.11")
+    screenshot(page, "details-whisk")
+    details.get_by_role("link", name="kitchen tool").click()  # the parent's link focuses it
+    expect(details.locator("h2")).to_have_text("kitchen tool")
+    expect(page.get_by_test_id("node-children")).to_contain_text("whisk")
+    assert f"{MIX}KitchenTool" in selected(page)
+
+
+def test_a_comment_shows_in_the_details(page):
+    open_graph(page)
+    x, y = node_point(page, f"{MIX}CircularMotion")
+    page.mouse.click(x, y)
+    expect(page.get_by_test_id("node-comment")).to_have_text("Circles at a constant radius around the container's centre.")
+
+
+def test_the_views_toggle_adds_individuals_and_properties(page):
+    open_graph(page)
+    classes_only = page.evaluate("window.graphView.data.nodes.length")
+    page.get_by_test_id("views-toggle").click()
+    page.wait_for_function("n => window.graphView.data.nodes.length > n && document.querySelector('[data-testid=graph]').dataset.state === 'ready'",
+                           arg=classes_only)
+    kinds = set(page.evaluate("window.graphView.data.nodes.map(n => n.kind)"))
+    assert "property" in kinds
+    expect(page.get_by_test_id("views-toggle")).to_have_text(re.compile("− individuals"))
+
+
+# ---- search
+
+
+def test_search_suggests_classes_as_you_type_and_the_keyboard_focuses_one(page):
+    open_graph(page)
+    box = page.get_by_test_id("search-input")
+    box.press_sequentially("semi", delay=60)
+    suggestions = page.get_by_test_id("search-suggestions")
+    expect(suggestions).to_be_visible()
+    options = suggestions.get_by_role("option")
+    expect(options.first).to_contain_text("semi-liquid ingredient")
+    ids = options.evaluate_all("lis => lis.map(li => li.dataset.id)")
+    kinds = page.evaluate("ids => ids.map(id => window.graphView.data.nodes.find(n => n.id === id).kind)", ids)
+    assert kinds and set(kinds) == {"class"}, "only classes are suggested"
+    screenshot(page, "search-suggestions")
+    box.press("ArrowDown")
+    expect(options.nth(1)).to_have_attribute("aria-selected", "true")
+    box.press("ArrowUp")
+    expect(options.nth(0)).to_have_attribute("aria-selected", "true")
+    box.press("Enter")
+    expect(suggestions).to_be_hidden()
+    expect(box).to_have_value("semi-liquid ingredient")
+    target = f"{MIX}SemiLiquidIngredient"
+    page.wait_for_function("id => window.graphView.focused === id", arg=target)
+    expect(page.get_by_test_id("node-details").locator("h2")).to_have_text("semi-liquid ingredient")
+    chosen = selected(page)
+    assert {target, f"{MIX}WetIngredient", f"{MIX}WhippedCream", "http://purl.obolibrary.org/obo/FOODON_00001772"} <= chosen
+    assert f"{MIX}Whisk" not in chosen
+    # the view zooms in to the class and centres it
+    page.wait_for_function("""id => { const n = window.graphView.network, c = n.canvasToDOM(n.getPositions([id])[id]);
+        const box = document.querySelector('[data-testid=graph]');
+        return n.getScale() > 0.99 && Math.abs(c.x - box.clientWidth / 2) < 5 && Math.abs(c.y - box.clientHeight / 2) < 5; }""",
+                           arg=target)
+    screenshot(page, "search-focused")
+
+
+def test_the_find_button_focuses_the_best_suggestion(page):
+    open_graph(page)
+    page.get_by_test_id("search-input").press_sequentially("whisk", delay=30)
+    expect(page.get_by_test_id("search-suggestions")).to_be_visible()
+    page.get_by_test_id("search-button").click()
+    page.wait_for_function("id => window.graphView.focused === id", arg=f"{MIX}Whisk")
+    assert {f"{MIX}Whisk", f"{MIX}KitchenTool"} <= selected(page)
+
+
+# ---- upload
+
+
+def test_every_syntax_uploads_shows_progress_and_switches_the_graph(page):
+    files = kitchen_syntaxes()
+    files["ofn"] = ("SOMA-HOME.owl", shared_path("ontologies", "SOMA-HOME.owl").read_bytes())
+    open_graph(page)
+    page.evaluate("""() => { window.progressSeen = 0; const bar = document.querySelector('[data-testid=progress]');
+        new MutationObserver(() => { if (!bar.hidden) window.progressSeen++; }).observe(bar, {attributes: true, subtree: true, childList: true}); }""")
+    names = []
+    for fmt, (name, data) in files.items():
+        record = upload(page, name, data)
+        assert record["format"] == fmt, record
+        drawn(page, record["id"])
+        stats = page.evaluate("window.graphView.data.stats")
+        assert stats["classes"] == record["stats"]["classes"] > 0
+        expect(page.get_by_test_id("error")).to_be_hidden()
+        names.append(name)
+        if fmt == "turtle":
+            expect(page.get_by_test_id("graph-status")).to_contain_text("4 classes")
+            labels = set(page.evaluate("window.graphView.data.nodes.map(n => n.label)"))
+            assert {"ladle", "spatula", "utensil", "soup"} <= labels
+    assert page.evaluate("window.progressSeen") >= len(files)
+    screenshot(page, "upload-soma-home")
+    listed = page.get_by_test_id("ontology-select").locator("option").all_inner_texts()
+    assert listed[0].startswith("mixing")
+    assert [t.split(" (")[0] for t in listed[1:]] == names
+    page.get_by_test_id("ontology-select").select_option("mixing")
+    drawn(page, "mixing")
+    expect(page.get_by_test_id("graph-status")).to_contain_text("67 classes")
+
+
+@pytest.mark.http_errors(415, 422)
+def test_an_unsupported_file_and_a_broken_one_show_their_own_errors(page):
+    open_graph(page)
+    error = page.get_by_test_id("error")
+    answer = upload(page, "photo.png", PNG_HEAD + bytes(range(256)) * 8, "image/png")
+    assert answer["error"]["code"] == "unsupported_format"
+    expect(error).to_be_visible()
+    expect(error.locator("strong")).to_have_text("Unsupported file type.")
+    expect(error).to_contain_text(answer["error"]["message"])
+    screenshot(page, "error-unsupported")
+    broken = b'<?xml version="1.0"?>\n<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">\n<rdf:Description rdf:about="http://x.org/a">\n</rdf:RDF>\n'
+    answer = upload(page, "broken.owl", broken)
+    assert answer["error"]["code"] == "parse_error"
+    expect(error.locator("strong")).to_have_text("The ontology could not be parsed.")
+    expect(error).to_contain_text(answer["error"]["message"])
+    expect(error).to_contain_text("Formats tried:")
+    screenshot(page, "error-parse")
+    expect(page.get_by_test_id("graph")).to_have_attribute("data-state", "ready")  # the graph shown stays
+    expect(page.get_by_test_id("ontology-select").locator("option")).to_have_count(1)
+
+
+# ---- query builder
+
+
+def test_the_query_builder_chains_triples_and_runs_their_ask_query(page):
+    open_graph(page)
+    page.get_by_test_id("query-builder").click()
+    page.get_by_test_id("qb-subject-filter").press_sequentially("hand mix", delay=20)
+    subject = page.get_by_test_id("qb-subject")
+    expect(subject.locator("option")).to_have_count(2)  # the placeholder and the one match
+    subject.select_option(label="hand mixer")
+    hand_mixer = subject.input_value()
+    predicate = page.get_by_test_id("qb-predicate")
+    # only what the graph allows: hand mixer's own edges
+    expect(predicate.locator("option")).to_have_text(["(predicate)", "default_dimension_x value 0.12 (1)",
+                                                      "default_dimension_y value 0.07 (1)", "default_dimension_z value 0.30 (1)",
+                                                      "subClassOf (1)"])
+    predicate.select_option("subClassOf")
+    expect(page.get_by_test_id("qb-object").locator("option:checked")).to_have_text("mixer")
+    page.get_by_test_id("qb-add").click()
+    tabs = page.get_by_test_id("qb-tabs").get_by_role("tab")
+    expect(tabs).to_have_text(["Hierarchy"])
+    # the next triple starts from the object just added
+    expect(subject.locator("option:checked")).to_have_text("mixer")
+    predicate.select_option("default_dimension_x value 0.12")
+    expect(page.get_by_test_id("qb-object").locator("option:checked")).to_have_text("0.12 [value]")
+    page.get_by_test_id("qb-add").click()
+    expect(page.get_by_test_id("qb-triples").locator(".chip")).to_have_text(
+        ["hand mixer · subClassOf · mixer", "mixer · default_dimension_x value 0.12 · 0.12"])
+    expect(tabs).to_have_count(2)
+    expect(tabs.first).to_have_text("Hierarchy")
+    expect(tabs.last).to_have_attribute("aria-selected", "true")
+    sparql = page.get_by_test_id("sparql")
+    expect(sparql).to_have_value(re.compile(r"\bASK\b[\s\S]*0\.12"))
+    page.get_by_test_id("qb-run").click()
+    expect(page.get_by_test_id("qb-result")).to_have_text("ASK → true")
+    expect(page.get_by_test_id("qb-graph").locator("canvas")).to_be_visible()
+    screenshot(page, "query-builder")
+    tabs.first.click()
+    expect(sparql).to_have_value(re.compile(r"\bASK\b[\s\S]*subClassOf"))
+    page.get_by_test_id("qb-run").click()
+    expect(page.get_by_test_id("qb-result")).to_have_text("ASK → true")
+    query = sparql.input_value()
+    assert f"<{hand_mixer}>" in query
+    sparql.fill(query.replace(f"<{hand_mixer}>", f"<{MIX}Whisk>"))  # the box is editable: a whisk is no mixer
+    page.get_by_test_id("qb-run").click()
+    expect(page.get_by_test_id("qb-result")).to_have_text("ASK → false")
+
+
+# ---- inference
+
+
+def infer(page, task: str, ingredients: list[str], tool: str = "", container: str = "") -> None:
+    page.get_by_test_id("tab-infer").click()
+    page.get_by_test_id("infer-task").select_option(task)
+    page.get_by_test_id("infer-ingredients").select_option(ingredients)
+    page.get_by_test_id("infer-tool").select_option(tool)
+    page.get_by_test_id("infer-container").select_option(container)
+    page.get_by_test_id("infer-submit").click()
+
+
+def test_inference_shows_the_task_tree_and_action_radius(page):
+    open_graph(page)
+    infer(page, "stirring task", ["cow milk", "flour"], "whisk", "pot")
+    tree = page.get_by_test_id("task-tree")
+    expect(tree).to_be_visible()
+    rows = tree.locator("tr")
+    expect(rows).to_have_count(8)  # the header and seven steps
+    expect(rows.nth(1)).to_contain_text("pick up tool")
+    expect(rows.nth(1)).to_contain_text("whisk")
+    expect(rows.nth(5)).to_contain_text("execute WhirlstormMotion")
+    expect(rows.last).to_contain_text("done")
+    motions = page.get_by_test_id("infer-motions")
+    expect(motions).to_contain_text("WhirlstormMotion")
+    expect(motions).to_contain_text("0 – 0.0745 m")
+    expect(motions).to_contain_text("yes")
+    expect(page.get_by_test_id("infer-warning")).to_have_count(0)
+    expect(page.get_by_test_id("infer-graph").locator("canvas")).to_be_visible()
+    screenshot(page, "inference")
+
+
+def test_a_tool_that_does_not_fit_is_a_warning_in_words(page):
+    open_graph(page)
+    infer(page, "stirring task", ["cow milk", "flour"], "whisk", "pasta bowl")
+    warning = page.get_by_test_id("infer-warning")
+    expect(warning).to_contain_text("The whisk (0.11 m wide) does not fit the whirlstorm motion in the pasta bowl")
+    expect(page.get_by_test_id("infer-motions")).to_contain_text("NO")
+    screenshot(page, "inference-warning")
+
+
+@pytest.mark.http_errors(422)
+def test_a_solid_ingredient_with_stirring_is_refused_with_what_is_supported(page):
+    open_graph(page)
+    infer(page, "stirring task", ["chicken"])
+    refusal = page.get_by_test_id("infer-error")
+    expect(refusal).to_contain_text("No rule applies.")
+    expect(refusal).to_contain_text("No rule says how to do a stirring task with solid ingredient")
+    expect(refusal).to_contain_text("Supported for this task: liquid; powder; semi-liquid; liquid + powder")
+    expect(page.get_by_test_id("task-tree")).to_have_count(0)
+    screenshot(page, "inference-refusal")
+
+
+# ---- export
+
+
+def test_the_graph_exports_as_png_and_json(page):
+    open_graph(page)
+    with page.expect_download() as png:
+        page.get_by_test_id("export-png").click()
+    assert png.value.suggested_filename == "mixing.png"
+    data = open(png.value.path(), "rb").read()
+    assert data.startswith(PNG_HEAD) and len(data) > 10_000
+    with page.expect_download() as exported:
+        page.get_by_test_id("export-json").click()
+    assert exported.value.suggested_filename == "mixing.json"
+    graph = json.loads(open(exported.value.path(), encoding="utf-8").read())
+    assert len(graph["nodes"]) == 128 and len(graph["edges"]) == 135
+    assert all(isinstance(n["x"], (int, float)) and isinstance(n["y"], (int, float)) for n in graph["nodes"])
+    assert "task" in graph["groups"]
