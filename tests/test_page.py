@@ -11,8 +11,9 @@ import pyoxigraph as ox
 import pytest
 from playwright.sync_api import expect
 
+from app import create_app
 from backend.ontologies.loading import load_bytes
-from chromium import screenshot
+from chromium import screenshot, serve
 from conftest import shared_path
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
@@ -153,6 +154,21 @@ def test_the_views_toggle_adds_individuals_and_properties(page):
     kinds = set(page.evaluate("window.graphView.data.nodes.map(n => n.kind)"))
     assert "property" in kinds
     expect(page.get_by_test_id("views-toggle")).to_have_text(re.compile("− individuals"))
+
+
+@pytest.mark.http_errors(404)
+def test_without_node_modules_the_page_says_to_run_npm_ci(page, tmp_path):
+    (tmp_path / "node_modules").mkdir()
+    bare = create_app({"INSTANCE_PATH": str(tmp_path / "instance"), "NODE_MODULES": str(tmp_path / "node_modules")})
+    with serve(bare) as url:
+        page.goto(url)
+        expect(page.get_by_test_id("graph")).to_have_attribute("data-state", "error")
+        error = page.get_by_test_id("error")
+        expect(error).to_be_visible()
+        expect(error).to_contain_text("The page's front-end libraries are not installed.")
+        expect(error).to_contain_text("Run npm ci (or make run) in the project folder, then reload this page.")
+        expect(page.get_by_test_id("ontology-select")).to_contain_text("mixing")
+        screenshot(page, "no-node-modules")
 
 
 # ---- search

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from flask import Blueprint, abort, render_template, send_from_directory
+from flask import Blueprint, abort, current_app, render_template, send_from_directory
 
 bp = Blueprint("pages", __name__)
 
@@ -13,16 +13,25 @@ NODE_MODULES = Path(__file__).resolve().parents[2] / "node_modules"
 VENDOR = {"vis-network"}
 
 
+def _node_modules() -> Path:
+    return Path(current_app.config.get("NODE_MODULES") or NODE_MODULES)
+
+
+def missing_packages() -> list[str]:
+    """The served npm packages that are not installed: the page says to run npm ci."""
+    return sorted(p for p in VENDOR if not (_node_modules() / p).is_dir())
+
+
 @bp.get("/")
 def index():
-    return render_template("index.html")
+    return render_template("index.html", missing=missing_packages())
 
 
 @bp.get("/vendor/<package>/<path:filename>")
 def vendor(package: str, filename: str):
     if package not in VENDOR:
         abort(404)
-    folder = NODE_MODULES / package
+    folder = _node_modules() / package
     if not folder.is_dir():
-        abort(404, description=f"The front-end package {package} is not installed: run npm ci.")
+        abort(404, description=f"The front-end package {package} is not installed: run npm ci in the project folder.")
     return send_from_directory(folder, filename, max_age=86400)

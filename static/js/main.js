@@ -115,4 +115,10 @@ new InferencePanel({
 window.addEventListener('error', (e) => showError('Something went wrong on this page.', e.error || e.message));
 window.addEventListener('unhandledrejection', (e) => showError('Something went wrong on this page.', e.reason));
 
-refreshList('mixing').then(() => loadGraph('mixing'));
+const listed = refreshList('mixing');
+if (typeof vis === 'undefined') {
+  graph.setState('error'); // the server's notice in the error box says to run npm ci; keep its words
+  if ($('error').hidden) showError('The graph library did not load.', 'Reload the page; if this stays, run npm ci in the project folder.');
+} else {
+  listed.then(() => loadGraph('mixing'));
+}
