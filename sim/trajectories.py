@@ -3,11 +3,12 @@
 Interface (fixed; the simulation builds on it):
 
     plan_motion(motion: dict, *, container: tuple[float, float, float], tool: tuple[float, float, float] | None = None,
-                density: float = DEFAULT_DENSITY, repetitions: int | None = None) -> Trajectory
+                density: float = DEFAULT_DENSITY, repetitions: int | None = None, force: bool = False) -> Trajectory
         motion is one entry of the inference answer's "motions" list: {"name", "parameters", "action_radius":
         {"upper", "lower"}, "feasible"}. Points are (x, y, z) in metres in the container's frame: origin on the
-        container's axis at the mixing height, z up (z < 0 is deeper, only CircularDivingToInnerMotion uses it,
-        within the container's height). Raises ValueError for an infeasible motion unless force=True is given.
+        container's axis at the mixing height, x and y along the container's x and y dimensions, z up (z < 0 is
+        deeper, only CircularDivingToInnerMotion uses it, within the container's height). Raises ValueError for an
+        infeasible motion unless force=True is given.
 
     plan_sequence(motions: list[dict], *, container, tool=None, density=DEFAULT_DENSITY, repetitions=None,
                   force: bool = False) -> Trajectory
@@ -18,4 +19,586 @@ Interface (fixed; the simulation builds on it):
         motions: tuple[str, ...]; methods to_json() -> dict, to_csv() -> str, to_svg(executed=None) -> str
         (a top-down plot of the planned path, and of an executed (M, 3) path when given, with the action radii
         and the container's rim drawn), max_radius() -> float (largest distance from the axis).
+
+Density is waypoints per metre of path at cruise: consecutive waypoints are at most 1 / density apart. The
+waypoints are spaced as a tool stepping through them at a constant rate would move: at cruise on gentle curves,
+closer together where the path turns tighter than TURN_RADIUS, and accelerating from rest over RAMP_LENGTH at the
+start and end of every motion and transition and through every corner or reversal. Stepping one waypoint per
+control tick therefore never asks for a jump in speed.
+
+What one repetition is, per motion (DEFAULT_REPETITIONS gives the defaults), with r_u and r_l the upper and lower
+action radii of the motion entry:
+
+- CircularMotion: one revolution counter-clockwise at r_u (= r_l for the ontology's circle) from (r_u, 0).
+- WhirlstormMotion: the four variants of the spiral S from r_u inward to r_l over SPIRAL_TURNS turns, built from
+  the base (r cos θ, r sin θ): S itself (counter-clockwise, inward from 0°); sin and cos swapped with the angle
+  reversed, in reversed order (clockwise, outward to the second starting point, 90°); that spiral in its own order
+  (counter-clockwise, inward from 90°); S in reversed order (clockwise, outward back to 0°). The direction of
+  rotation changes at every variant; at r_l > 0 the variants are joined along the circle r_l.
+- HorizontalEllipticalMotion: one sweep of narrow ellipses (minor radius ELLIPSE_MINOR × r_u along y, major along
+  x) whose centres sit ellipse_shift apart along y, symmetric about the axis, as many as fit; each major radius is
+  the largest of ELLIPSE_CANDIDATES values from r_u down to r_u / 2 whose ellipse lies wholly within r_u. The
+  next sweep reverses direction at the bound.
+- FoldingMotion: one cycle of 360 / folding_rotation_shift strokes (four for 90°), each from the rim at r_u to
+  the centre (r_l) and back, the line rotated by folding_rotation_shift along the rim after each stroke; the next
+  cycle's lines are all rotated by repetitive_folding_rotation_shift.
+- CircularDivingToInnerMotion: one circle moving inward from r_u to r_l over SPIRAL_TURNS turns while the tool
+  dips DIVES_PER_TURN times a turn by height_increment × the container's height and rises again, never deeper
+  than FLOOR_CLEARANCE above the container's floor (z = -height).
+
+Lengths are in metres (TURN_RADIUS, RAMP_LENGTH, FLOOR_CLEARANCE, FINE_STEP), speeds relative to cruise (MIN_SPEED).
+
+An infeasible motion planned with force=True uses its nominal radii, the relative bounds × the container's larger
+horizontal extent / 2, with no room left for the tool: the tool then reaches the rim, which the simulation uses to
+show contacts.
 """
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, Callable, Iterable, Mapping, NamedTuple, Sequence
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+__all__ = [
+    "DEFAULT_DENSITY",
+    "DEFAULT_REPETITIONS",
+    "MOTIONS",
+    "TRANSITION",
+    "Segment",
+    "Trajectory",
+    "plan_motion",
+    "plan_sequence",
+]
+
+DEFAULT_DENSITY = 250.0
+DEFAULT_REPETITIONS = MappingProxyType({
+    "CircularMotion": 3,
+    "WhirlstormMotion": 1,
+    "HorizontalEllipticalMotion": 2,
+    "FoldingMotion": 2,
+    "CircularDivingToInnerMotion": 2,
+})
+MOTIONS = tuple(DEFAULT_REPETITIONS)
+TRANSITION = "transition"
+MAX_DENSITY = 5000.0
+MAX_REPETITIONS = 50
+
+SPIRAL_TURNS = 3
+DIVES_PER_TURN = 2
+FLOOR_CLEARANCE = 0.01
+ELLIPSE_MINOR = 0.25
+ELLIPSE_CANDIDATES = 64
+
+TURN_RADIUS = 0.02
+RAMP_LENGTH = 0.02
+MIN_SPEED = 0.1
+FINE_STEP = 0.0005
+# the fine polyline's chords under-measure the curve a little; this keeps the spacing strictly within 1 / density
+SPACING_SAFETY = 0.995
+SVG_MAX_POINTS = 2000
+
+FRAME = {
+    "origin": "on the container's axis at the mixing height",
+    "axes": "x and y horizontal along the container's x and y dimensions, z up; z < 0 is deeper",
+    "units": "m",
+}
+
+Curve = Callable[[np.ndarray], np.ndarray]
+
+
+class Segment(NamedTuple):
+    """A slice points[start:stop] of a trajectory: one motion, or the transition between two."""
+
+    name: str
+    start: int
+    stop: int
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Planned tool-centre waypoints in the container's frame, in metres, with what each slice is."""
+
+    points: np.ndarray
+    segments: tuple[Segment, ...]
+    motions: tuple[str, ...]
+    container: tuple[float, float, float]
+    radii: tuple[tuple[float, float], ...]
+    density: float
+    forced: bool = False
+
+    def __post_init__(self) -> None:
+        points = np.array(self.points, dtype=float).reshape(-1, 3)
+        points.flags.writeable = False
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "segments", tuple(Segment(*s) for s in self.segments))
+        object.__setattr__(self, "motions", tuple(self.motions))
+        object.__setattr__(self, "container", tuple(float(v) for v in self.container))
+        object.__setattr__(self, "radii", tuple((float(u), float(lo)) for u, lo in self.radii))
+
+    def max_radius(self) -> float:
+        """Largest horizontal distance of a waypoint from the container's axis, in metres."""
+        return float(np.hypot(self.points[:, 0], self.points[:, 1]).max()) if len(self.points) else 0.0
+
+    def length(self) -> float:
+        """Length of the path through all waypoints, in metres."""
+        return float(np.linalg.norm(np.diff(self.points, axis=0), axis=1).sum())
+
+    def labels(self) -> list[str]:
+        """The segment name of every waypoint."""
+        out = [""] * len(self.points)
+        for seg in self.segments:
+            out[seg.start : seg.stop] = [seg.name] * (seg.stop - seg.start)
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The trajectory as plain JSON data: frame, container, motions, radii, segments and points."""
+        return {
+            "frame": dict(FRAME),
+            "container": list(self.container),
+            "density": self.density,
+            "forced": self.forced,
+            "motions": list(self.motions),
+            "radii": [{"motion": m, "upper": u, "lower": lo} for m, (u, lo) in zip(self.motions, self.radii)],
+            "segments": [{"name": s.name, "start": s.start, "stop": s.stop} for s in self.segments],
+            "points": self.points.tolist(),
+        }
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> "Trajectory":
+        """A trajectory from what to_json() gave."""
+        return cls(
+            points=np.array(data["points"], dtype=float).reshape(-1, 3),
+            segments=tuple(Segment(s["name"], int(s["start"]), int(s["stop"])) for s in data["segments"]),
+            motions=tuple(data["motions"]),
+            container=tuple(data["container"]),
+            radii=tuple((r["upper"], r["lower"]) for r in data["radii"]),
+            density=float(data["density"]),
+            forced=bool(data["forced"]),
+        )
+
+    def to_csv(self) -> str:
+        """One row per waypoint: x,y,z in metres (exact float text) and the segment's name."""
+        rows = ["x,y,z,segment"]
+        for (x, y, z), label in zip(self.points.tolist(), self.labels()):
+            rows.append(f"{x!r},{y!r},{z!r},{label}")
+        return "\n".join(rows) + "\n"
+
+    def to_svg(self, executed: np.ndarray | Sequence[Sequence[float]] | None = None) -> str:
+        """A standalone top-down SVG: rim, action radii, planned path, executed path when given, legend, scale bar."""
+        return _svg(self, None if executed is None else _as_path(executed))
+
+
+def plan_motion(
+    motion: Mapping[str, Any],
+    *,
+    container: Sequence[float],
+    tool: Sequence[float] | None = None,
+    density: float = DEFAULT_DENSITY,
+    repetitions: int | None = None,
+    force: bool = False,
+) -> Trajectory:
+    """The trajectory of one motion entry of an inference answer."""
+    return plan_sequence([motion], container=container, tool=tool, density=density, repetitions=repetitions,
+                         force=force)
+
+
+def plan_sequence(
+    motions: Sequence[Mapping[str, Any]],
+    *,
+    container: Sequence[float],
+    tool: Sequence[float] | None = None,
+    density: float = DEFAULT_DENSITY,
+    repetitions: int | None = None,
+    force: bool = False,
+) -> Trajectory:
+    """The motions in order, each joined to the next by a straight transition that starts and ends at rest."""
+    cont = _dimensions(container, "container")
+    tool_dims = None if tool is None else _dimensions(tool, "tool")
+    step = 1.0 / _density(density)
+    reps = _repetitions(repetitions)
+    if isinstance(motions, Mapping) or not motions:
+        raise ValueError("motions must be a non-empty list of motion entries.")
+    names: list[str] = []
+    radii: list[tuple[float, float]] = []
+    parts: list[np.ndarray] = []
+    forced = False
+    for motion in motions:
+        name, upper, lower, nominal = _radii(motion, cont, tool_dims, force)
+        forced = forced or nominal
+        count = DEFAULT_REPETITIONS[name] if reps is None else reps
+        names.append(name)
+        radii.append((upper, lower))
+        parts.append(_sample(_BUILDERS[name](motion, upper, lower, cont, count), step))
+    points = [parts[0]]
+    segments = [Segment(names[0], 0, len(parts[0]))]
+    at = len(parts[0])
+    for name, part in zip(names[1:], parts[1:]):
+        # the transition's own end points are the motions' end points: only its inside is added
+        bridge = _sample([_line(points[-1][-1], part[0])], step)[1:-1]
+        segments.append(Segment(TRANSITION, at, at + len(bridge)))
+        at += len(bridge)
+        segments.append(Segment(name, at, at + len(part)))
+        at += len(part)
+        points += [bridge, part]
+    return Trajectory(
+        points=np.concatenate(points), segments=tuple(segments), motions=tuple(names), container=cont,
+        radii=tuple(radii), density=1.0 / step, forced=forced,
+    )
+
+
+# ---- input
+
+
+def _dimensions(value: Any, what: str) -> tuple[float, float, float]:
+    try:
+        dims = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} must be three sizes in metres (x, y, z).") from None
+    if len(dims) != 3 or not all(math.isfinite(v) and v > 0 for v in dims):
+        raise ValueError(f"{what} must be three sizes in metres (x, y, z), all greater than 0.")
+    return dims  # type: ignore[return-value]
+
+
+def _density(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= MAX_DENSITY:
+        raise ValueError(f"density must be a number of waypoints per metre above 0 and at most {MAX_DENSITY:g}.")
+    return float(value)
+
+
+def _repetitions(value: Any) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_REPETITIONS:
+        raise ValueError(f"repetitions must be a whole number from 1 to {MAX_REPETITIONS}.")
+    return value
+
+
+def _param(motion: Mapping[str, Any], key: str) -> float:
+    value = (motion.get("parameters") or {}).get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{motion['name']} needs the numeric parameter {key!r} in its 'parameters'.")
+    return float(value)
+
+
+def _radii(
+    motion: Any, container: tuple[float, float, float], tool: tuple[float, float, float] | None, force: bool
+) -> tuple[str, float, float, bool]:
+    """The motion's name and the radii to plan with; nominal is True when force stands in for a fit."""
+    if not isinstance(motion, Mapping) or not isinstance(motion.get("name"), str):
+        raise ValueError("Each motion must be an entry of an inference answer's 'motions', with a 'name'.")
+    name = motion["name"]
+    if name not in _BUILDERS:
+        raise ValueError(f"No trajectory is known for {name!r}; the motions are {', '.join(MOTIONS)}.")
+    extent = max(container[0], container[1])
+    radius = motion.get("action_radius")
+    if isinstance(radius, Mapping):
+        upper, lower = float(radius["upper"]), float(radius["lower"])
+    elif tool is not None:
+        # section 5 of the mixing knowledge, for an entry that came without radii
+        tool_extent = max(tool[0], tool[1])
+        upper = (extent * _param(motion, "radius_upper_bound_relative") - tool_extent) / 2
+        lower = max(0.0, (extent * _param(motion, "radius_lower_bound_relative") - tool_extent) / 2)
+    else:
+        raise ValueError(f"{name} has no action radius, and no tool was given to work one out.")
+    if motion.get("feasible", True) is not False and 0 <= lower <= upper:
+        return name, upper, lower, False
+    if not force:
+        why = "below zero" if upper < 0 else f"below the lower radius {lower:.4g} m" if upper < lower else "too small"
+        raise ValueError(
+            f"{name} does not fit: its upper action radius is {upper:.4g} m, {why}, so the tool would hit the "
+            "container's rim. Pass force=True to plan it at its nominal radii anyway."
+        )
+    upper = _param(motion, "radius_upper_bound_relative") * extent / 2
+    lower = _param(motion, "radius_lower_bound_relative") * extent / 2
+    return name, upper, min(lower, upper), True
+
+
+# ---- curves: each maps parameters t in [0, 1] to (len(t), 3) points
+
+
+def _line(a: np.ndarray, b: np.ndarray) -> Curve:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    # a·(1 - t) + b·t is exactly a at 0 and exactly b at 1, so pieces join without a gap
+    return lambda t: a * (1 - t)[:, None] + b * t[:, None]
+
+
+def _arc(radius: float, start: float, end: float) -> Curve:
+    def curve(t: np.ndarray) -> np.ndarray:
+        angle = start * (1 - t) + end * t
+        return np.column_stack([radius * np.cos(angle), radius * np.sin(angle), np.zeros_like(t)])
+
+    return curve
+
+
+def _spiral(outer: float, inner: float, start: float, turns: float, *, depth: float = 0.0, dives: float = 0.0) -> Curve:
+    def curve(t: np.ndarray) -> np.ndarray:
+        theta = 2 * math.pi * turns * t
+        r = outer * (1 - t) + inner * t
+        z = -depth * (1 - np.cos(dives * theta)) / 2
+        return np.column_stack([r * np.cos(start + theta), r * np.sin(start + theta), z])
+
+    return curve
+
+
+def _ellipse(major: float, minor: float, centre: float, start: float) -> Curve:
+    def curve(t: np.ndarray) -> np.ndarray:
+        theta = start + 2 * math.pi * t
+        return np.column_stack([major * np.cos(theta), centre + minor * np.sin(theta), np.zeros_like(t)])
+
+    return curve
+
+
+def _reversed(curve: Curve) -> Curve:
+    return lambda t: curve(1 - t)
+
+
+# ---- the motions
+
+
+def _circular(motion, upper, lower, container, repetitions) -> list[Curve]:
+    return [_arc(upper, 0.0, 2 * math.pi * repetitions)]
+
+
+def _whirlstorm(motion, upper, lower, container, repetitions) -> list[Curve]:
+    base = _spiral(upper, lower, 0.0, SPIRAL_TURNS)
+    # (r sin(-θ), r cos(-θ)) = r (cos(θ + 90°), sin(θ + 90°)): the base with sin/cos swapped and the angle reversed
+    swapped = _spiral(upper, lower, math.pi / 2, SPIRAL_TURNS)
+    # at r_l > 0 the variants are joined along the circle r_l, turning the way the next one turns
+    inward = _arc(lower, 0.0, math.pi / 2)
+    outward = _arc(lower, math.pi / 2, 0.0)
+    return [base, inward, _reversed(swapped), swapped, outward, _reversed(base)] * repetitions
+
+
+def _ellipse_layout(upper: float, shift: float) -> tuple[float, np.ndarray, np.ndarray]:
+    """Minor radius, centre offsets along y and major radii of the ellipses of one sweep."""
+    minor = ELLIPSE_MINOR * upper
+    candidates = np.linspace(upper, upper / 2, ELLIPSE_CANDIDATES)
+
+    def reach(major: float, centre: float) -> float:
+        # farthest point of (major cos θ, centre + minor sin θ) from the axis, in closed form
+        c = abs(centre)
+        span = major * major - minor * minor
+        if span <= 0 or c * minor >= span:
+            return c + minor
+        return math.sqrt(major * major + c * c + (c * minor) ** 2 / span)
+
+    low, high = 0.0, upper
+    for _ in range(60):
+        mid = (low + high) / 2
+        low, high = (mid, high) if reach(upper / 2, mid) <= upper else (low, mid)
+    count = int(2 * low // shift) + 1 if shift > 0 else 1
+    offsets = (np.arange(count) - (count - 1) / 2) * shift
+    majors = np.array([next(a for a in candidates if reach(a, c) <= upper) for c in offsets])
+    return minor, offsets, majors
+
+
+def _elliptical(motion, upper, lower, container, repetitions) -> list[Curve]:
+    shift = _param(motion, "ellipse_shift")
+    if shift < 0:
+        raise ValueError(f"{motion['name']}: ellipse_shift must not be negative, not {shift:g}.")
+    minor, offsets, majors = _ellipse_layout(upper, shift)
+    count = len(offsets)
+    if count == 1:
+        order = [0] * repetitions
+    else:
+        period = 2 * (count - 1)
+        order = [min(k % period, period - k % period) for k in range(1 + repetitions * (count - 1))]
+    curves = []
+    for i, k in enumerate(order):
+        ahead = order[i + 1] if i + 1 < len(order) else (2 * k - order[i - 1] if i else k + 1)
+        # start and end each ellipse on the side facing the next one, so the join is a short step along y
+        side = math.pi / 2 if ahead >= k else -math.pi / 2
+        curves.append(_ellipse(float(majors[k]), minor, float(offsets[k]), side))
+    return curves
+
+
+def _folding(motion, upper, lower, container, repetitions) -> list[Curve]:
+    turn = math.radians(_param(motion, "folding_rotation_shift"))
+    again = math.radians(_param(motion, "repetitive_folding_rotation_shift"))
+    strokes = max(1, math.ceil(2 * math.pi / abs(turn) - 1e-9)) if abs(turn) > 1e-12 else 1
+    angles = [c * again + k * turn for c in range(repetitions) for k in range(strokes)]
+    sense = -1.0 if turn < 0 else 1.0
+    curves: list[Curve] = []
+    for i, angle in enumerate(angles):
+        rim = np.array([upper * math.cos(angle), upper * math.sin(angle), 0.0])
+        centre = np.array([lower * math.cos(angle), lower * math.sin(angle), 0.0])
+        curves += [_line(rim, centre), _line(centre, rim)]
+        if i + 1 < len(angles):
+            # along the rim, onward in the rotation's own direction, to the next line
+            delta = sense * ((sense * (angles[i + 1] - angle)) % (2 * math.pi))
+            if abs(delta) > 1e-12:
+                curves.append(_arc(upper, angle, angle + delta))
+    return curves
+
+
+def _diving(motion, upper, lower, container, repetitions) -> list[Curve]:
+    height, increment = container[2], _param(motion, "height_increment")
+    if increment < 0:
+        raise ValueError(f"{motion['name']}: height_increment must not be negative, not {increment:g}.")
+    depth = min(increment * height, max(0.0, height - FLOOR_CLEARANCE))
+    return [_spiral(upper, lower, 0.0, SPIRAL_TURNS, depth=depth, dives=DIVES_PER_TURN)] * repetitions
+
+
+_BUILDERS: dict[str, Callable[..., list[Curve]]] = {
+    "CircularMotion": _circular,
+    "WhirlstormMotion": _whirlstorm,
+    "HorizontalEllipticalMotion": _elliptical,
+    "FoldingMotion": _folding,
+    "CircularDivingToInnerMotion": _diving,
+}
+
+
+# ---- sampling
+
+
+def _sample(curves: Iterable[Curve], step: float) -> np.ndarray:
+    """Waypoints along the curves joined end to end, at most step apart, spaced at a uniform time step."""
+    curves = list(curves)
+    fine = min(step / 8, FINE_STEP)
+    pieces: list[Curve] = []
+    last: np.ndarray | None = None
+    probe = np.linspace(0.0, 1.0, 257)
+    lengths: list[float] = []
+    for curve in curves:
+        coarse = curve(probe)
+        length = float(np.linalg.norm(np.diff(coarse, axis=0), axis=1).sum())
+        if length < 1e-12:
+            continue
+        if last is not None and np.linalg.norm(coarse[0] - last) > 1e-12:
+            pieces.append(_line(last, coarse[0]))
+            lengths.append(float(np.linalg.norm(coarse[0] - last)))
+        pieces.append(curve)
+        lengths.append(length)
+        last = coarse[-1]
+    if not pieces:
+        return curves[0](np.zeros(1)) if curves else np.zeros((1, 3))
+    vertices, owner, t0, t1 = [pieces[0](np.zeros(1))], [], [], []
+    for i, (curve, length) in enumerate(zip(pieces, lengths)):
+        t = np.linspace(0.0, 1.0, max(2, math.ceil(length * 1.05 / fine) + 1))
+        vertices.append(curve(t[1:]))
+        owner.append(np.full(len(t) - 1, i))
+        t0.append(t[:-1])
+        t1.append(t[1:])
+    points = np.concatenate(vertices)
+    owner_, t0_, t1_ = np.concatenate(owner), np.concatenate(t0), np.concatenate(t1)
+    edges = np.diff(points, axis=0)
+    size = np.linalg.norm(edges, axis=1)
+    keep = size > 1e-15
+    if not keep.any():
+        return points[:1]
+    points = np.concatenate([points[:1], points[1:][keep]])
+    edges, size, owner_, t0_, t1_ = edges[keep], size[keep], owner_[keep], t0_[keep], t1_[keep]
+    speed = _speeds(edges, size)
+    duration = 2 * size / (speed[:-1] + speed[1:])
+    clock = np.concatenate([[0.0], np.cumsum(duration)])
+    # every join of two pieces (a corner, a reversal, the rim or the centre) is a waypoint of its own
+    joins = clock[np.r_[0, np.flatnonzero(np.diff(owner_)) + 1, len(size)]]
+    ticks = [joins[:1]]
+    for begin, end in zip(joins[:-1], joins[1:]):
+        n = max(1, math.ceil((end - begin) / (step * SPACING_SAFETY)))
+        ticks.append(begin + (end - begin) * np.arange(1, n + 1) / n)
+    ticks = np.concatenate(ticks)
+    edge = np.clip(np.searchsorted(clock, ticks, side="right") - 1, 0, len(size) - 1)
+    frac = np.clip((ticks - clock[edge]) / duration[edge], 0.0, 1.0)
+    which, t = owner_[edge], t0_[edge] + frac * (t1_[edge] - t0_[edge])
+    out = np.empty((len(ticks), 3))
+    for i in np.unique(which):
+        mask = which == i
+        out[mask] = pieces[i](t[mask])
+    return out
+
+
+def _speeds(edges: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Relative speed (1 = cruise) at every vertex: slower in tight turns, from and to rest, bounded acceleration."""
+    unit = edges / size[:, None]
+    bend = np.arccos(np.clip(np.einsum("ij,ij->i", unit[:-1], unit[1:]), -1.0, 1.0))
+    curvature = bend / ((size[:-1] + size[1:]) / 2)
+    inner = 1 / np.sqrt(np.maximum(curvature * TURN_RADIUS, 1.0))
+    squared = np.concatenate([[MIN_SPEED], np.maximum(inner, MIN_SPEED), [MIN_SPEED]]) ** 2
+    # v² grows by at most Δs / RAMP_LENGTH along the path, forwards and backwards: a min-plus scan each way
+    run = np.concatenate([[0.0], np.cumsum(size)]) / RAMP_LENGTH
+    squared = np.minimum(squared, np.minimum.accumulate(squared - run) + run)
+    squared = np.minimum(squared, np.minimum.accumulate((squared + run)[::-1])[::-1] - run)
+    return np.sqrt(squared)
+
+
+# ---- the picture
+
+
+def _as_path(executed: Any) -> np.ndarray:
+    path = np.asarray(executed, dtype=float)
+    if path.ndim != 2 or path.shape[1] < 2:
+        raise ValueError("executed must be an (M, 3) array of points in the container's frame.")
+    return path
+
+
+def _thin(path: np.ndarray) -> np.ndarray:
+    if len(path) <= SVG_MAX_POINTS:
+        return path
+    return path[np.unique(np.round(np.linspace(0, len(path) - 1, SVG_MAX_POINTS)).astype(int))]
+
+
+def _svg(traj: Trajectory, executed: np.ndarray | None) -> str:
+    width, plot = 520, 480
+    cx = cy = width / 2
+    rim_x, rim_y = traj.container[0] / 2, traj.container[1] / 2
+    reach = [rim_x, rim_y, traj.max_radius()]
+    if executed is not None and len(executed):
+        reach.append(float(np.hypot(executed[:, 0], executed[:, 1]).max()))
+    scale = (plot / 2) / (max(reach) * 1.05)
+
+    def xy(path: np.ndarray) -> str:
+        return " ".join(f"{cx + x * scale:.2f},{cy - y * scale:.2f}" for x, y in _thin(path)[:, :2].tolist())
+
+    legend: list[tuple[str, str, str]] = [("#555555", "", f"container rim, {traj.container[0]:g} × {traj.container[1]:g} m")]
+    body = [
+        f'<ellipse cx="{cx}" cy="{cy}" rx="{rim_x * scale:.2f}" ry="{rim_y * scale:.2f}" fill="#f6f3ec" '
+        'stroke="#555555" stroke-width="2"/>',
+        f'<path d="M{cx - 6},{cy}h12M{cx},{cy - 6}v12" stroke="#999999" stroke-width="1"/>',
+    ]
+    body.append(f'<polyline points="{xy(traj.points)}" fill="none" stroke="#0072b2" stroke-width="1.2" '
+                'stroke-linejoin="round"/>')
+    legend.append(("#0072b2", "", f"planned: {' then '.join(traj.motions)} ({len(traj.points)} points)"))
+    nominal = " (nominal, forced: the tool does not fit)" if traj.forced else ""
+    for upper, lower in sorted(set(traj.radii), reverse=True):
+        circles = [(upper, "#e69f00", "action radius, upper = lower")] if upper == lower else [
+            (upper, "#e69f00", "upper action radius"), (lower, "#009e73", "lower action radius")]
+        for radius, colour, what in circles:
+            if radius > 0:
+                # drawn over the planned path, which often runs along them
+                body.append(f'<circle cx="{cx}" cy="{cy}" r="{radius * scale:.2f}" fill="none" stroke="{colour}" '
+                            'stroke-width="1.2" stroke-dasharray="6 4"/>')
+                legend.append((colour, "6 4", f"{what} {radius * 1000:.1f} mm{nominal}"))
+    if len(traj.points):
+        x0, y0 = traj.points[0, :2]
+        body.append(f'<circle cx="{cx + x0 * scale:.2f}" cy="{cy - y0 * scale:.2f}" r="4" fill="#0072b2"/>')
+    if executed is not None:
+        body.append(f'<polyline points="{xy(executed)}" fill="none" stroke="#d55e00" stroke-width="1.2" '
+                    'stroke-linejoin="round" stroke-opacity="0.85"/>')
+        legend.append(("#d55e00", "", f"executed ({len(executed)} points)"))
+    top = width + 4
+    for i, (colour, dash, text) in enumerate(legend):
+        y = top + 18 * i
+        dashed = f' stroke-dasharray="{dash}"' if dash else ""
+        body.append(f'<line x1="20" y1="{y}" x2="48" y2="{y}" stroke="{colour}" stroke-width="2"{dashed}/>'
+                    f'<text x="56" y="{y + 4}">{escape(text)}</text>')
+    span = max(reach) * 0.5
+    bar = 10 ** math.floor(math.log10(span))
+    bar = next(b * bar for b in (5, 2, 1) if b * bar <= span)
+    label = f"{bar * 100:g} cm" if bar >= 0.01 else f"{bar * 1000:g} mm"
+    bx, by = width - 20 - bar * scale, top
+    body.append(f'<path d="M{bx:.2f},{by - 4}v8M{bx:.2f},{by}h{bar * scale:.2f}M{bx + bar * scale:.2f},{by - 4}v8" '
+                f'stroke="#222222" stroke-width="1.5" fill="none"/>'
+                f'<text x="{bx + bar * scale / 2:.2f}" y="{by + 18}" text-anchor="middle">{label}</text>')
+    height = top + 18 * len(legend) + 12
+    title = escape(f"Top-down view of {' then '.join(traj.motions)} in the container's frame")
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" '
+        'font-family="sans-serif" font-size="12">'
+        f"<title>{title}</title>"
+        f'<rect width="{width}" height="{height}" fill="#ffffff"/>' + "".join(body) + "</svg>\n"
+    )
