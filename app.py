@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import os
 import secrets
+import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import click
@@ -18,6 +20,7 @@ from backend.ontologies.sparql import SparqlRunner
 from backend.ontologies.explorer import Explorer
 from backend.ontologies.store import OntologyStore
 from backend.web import api_bp, pages_bp, register_error_handlers
+from sim.jobs import SimulationJobs, write_run
 
 
 def create_app(test_config: dict | None = None) -> Flask:
@@ -34,6 +37,9 @@ def create_app(test_config: dict | None = None) -> Flask:
         SPARQL_TIMEOUT_S=10.0,
         SPARQL_MAX_ROWS=10_000,
         SPARQL_MEMORY_MB=2048,
+        SIM_WORKERS=1,
+        SIM_MAX_QUEUED=8,
+        SIM_TIMEOUT_S=120.0,
     )
     if test_config is None:
         app.config.from_pyfile("config.py", silent=True)
@@ -55,10 +61,15 @@ def create_app(test_config: dict | None = None) -> Flask:
         Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
     )
     app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"])
+    app.extensions["simulation_jobs"] = SimulationJobs(
+        Path(app.instance_path) / "simulations", workers=app.config["SIM_WORKERS"],
+        max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],
+    )
     register_error_handlers(app)
     app.register_blueprint(pages_bp)
     app.register_blueprint(api_bp)
     app.cli.add_command(infer_command)
+    app.cli.add_command(simulate_command)
     return app
 
 
@@ -146,3 +157,83 @@ def infer_command(task, ingredients, tool, container, tool_dimensions, container
             click.echo(f"Error ({exc.code}): {exc.message}{hint}", err=True)
         raise SystemExit(2)
     click.echo(json.dumps(result, indent=2, ensure_ascii=False) if as_json else _format(result))
+
+
+@contextmanager
+def _stdout_to_stderr():
+    """Send what pybullet's C code prints to the terminal's stderr, so stdout holds only the answer."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+@click.command("simulate")
+@with_appcontext
+@click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold.")
+@click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more.")
+@click.option("--tool", required=True, help="The tool, e.g. whisk.")
+@click.option("--container", required=True, help="The container, e.g. pot.")
+@click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres.")
+@click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="simulation", show_default=True,
+              help="Folder for result.json, snapshot.png, trajectory.svg and the CSVs.")
+@click.option("--force", is_flag=True, help="Run a motion the tool does not fit, to see the contacts.")
+@click.option("--density", type=float, default=None, help="Waypoints per metre of path.")
+@click.option("--repetitions", type=int, default=None, help="Repetitions of each motion.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result JSON instead of a summary.")
+def simulate_command(task, ingredients, tool, container, tool_dimensions, container_dimensions, out_dir, force,
+                     density, repetitions, as_json):
+    """Run the inferred task tree in a headless pybullet simulation here, with a progress bar."""
+    from flask import current_app
+
+    from sim.settings import Settings
+
+    engine = current_app.extensions["mixing_engine"]
+    try:
+        settings = Settings.from_json({"force": force, "density": density, "repetitions": repetitions})
+        inference = engine.infer(InferenceRequest.of(
+            task=task, ingredients=list(ingredients), tool=tool, container=container,
+            tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
+            container_dimensions=list(container_dimensions) if container_dimensions else None,
+        ))
+        with _stdout_to_stderr():
+            from sim.plan import simulate
+
+            with click.progressbar(length=1000, label="Simulating", file=sys.stderr, show_eta=False,
+                                   item_show_func=lambda phase: phase) as bar:
+                def progress(fraction: float, phase: str) -> None:
+                    bar.update(max(0, int(fraction * 1000) - bar.pos), phase)
+
+                run = simulate(inference, settings, progress=progress)
+    except MixingError as exc:
+        if as_json:
+            click.echo(json.dumps(exc.to_dict(), indent=2, ensure_ascii=False))
+        else:
+            click.echo(f"Error ({exc.code}): {exc.message}", err=True)
+        raise SystemExit(1 if exc.status >= 500 else 2)
+    out = Path(out_dir)
+    write_run(out, run.files())
+    result = run.result
+    if as_json:
+        click.echo(json.dumps(result, indent=2, ensure_ascii=False))
+        return
+    m = result["metrics"]
+    click.echo(f"Motions      {' then '.join(result['motions'])}" + ("  (forced)" if result["forced"] else ""))
+    click.echo(f"Robot        {result['setup']['robot']}")
+    click.echo("Container    held by a fixture (a fixed constraint), in place of a second arm")
+    for phase in result["phases"]:
+        click.echo(f"  {'ok ' if phase['ok'] else 'FAIL'} {phase['name']:<34} {phase['wall_time_s']:6.2f} s wall "
+                   f"{phase['sim_time_s']:6.2f} s sim  {phase['contacts']} contacts")
+    click.echo(f"Tracking     {m['tracking_error_mm']['mean']:.2f} mm mean, {m['tracking_error_mm']['max']:.2f} mm max "
+               f"over {m['waypoints']} waypoints")
+    click.echo(f"Contacts     {m['tool_container_contacts']} steps with tool-container contact")
+    click.echo(f"Max radius   {m['max_radius_m'] * 1000:.1f} mm from the container's axis")
+    click.echo(f"Time         {m['wall_time_s']:.2f} s wall, {m['sim_time_s']:.2f} s simulated ({m['realtime_factor']:.1f}x)")
+    for name in ("snapshot.png", "trajectory.svg", "result.json"):
+        click.echo(f"Wrote        {out / name}")

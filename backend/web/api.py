@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 import math
 
-from flask import Blueprint, current_app, jsonify, request, session, url_for
+from flask import Blueprint, current_app, jsonify, request, send_file, session, url_for
 from werkzeug.exceptions import RequestEntityTooLarge
+
+from sim.settings import Settings, check as check_simulation
 
 from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..knowledge import InferenceRequest
@@ -224,3 +226,48 @@ def query_views(ontology_id: str):
     if not isinstance(body, dict) or "triples" not in body:
         raise RequestError('Send {"triples": [{"subject": ..., "predicate": ..., "object": ...}, ...]}.', field="triples")
     return jsonify({"views": _explored(ontology_id).builder.views(body["triples"])})
+
+
+# ---- simulations
+
+_FILE_TYPES = {"snapshot.png": "image/png", "trajectory.svg": "image/svg+xml", "planned.csv": "text/csv",
+               "executed.csv": "text/csv"}
+_LINKS = (("snapshot_url", "snapshot.png"), ("plot_url", "trajectory.svg"), ("planned_csv_url", "planned.csv"),
+          ("executed_csv_url", "executed.csv"))
+
+
+def _jobs():
+    return current_app.extensions["simulation_jobs"]
+
+
+@bp.post("/simulations")
+def create_simulation():
+    body = _json_body()
+    if not isinstance(body, dict):
+        raise RequestError("The request body must be a JSON object: an inference request with optional \"settings\".")
+    settings = Settings.from_json(body.get("settings"))
+    inference = _engine().infer(InferenceRequest.from_json({k: v for k, v in body.items() if k != "settings"}))
+    check_simulation(inference, force=settings.force)
+    job_id = _jobs().submit(inference, settings.to_json())
+    status_url = url_for("api.get_simulation", simulation_id=job_id)
+    response = jsonify({"id": job_id, "status_url": status_url})
+    response.status_code = 202
+    response.headers["Location"] = status_url
+    return response
+
+
+@bp.get("/simulations/<simulation_id>")
+def get_simulation(simulation_id: str):
+    job = _jobs().get(simulation_id)
+    if job["result"] is not None:
+        for field, name in _LINKS:
+            job["result"][field] = url_for("api.simulation_file", simulation_id=simulation_id, name=name)
+    return jsonify(job)
+
+
+@bp.get("/simulations/<simulation_id>/<name>")
+def simulation_file(simulation_id: str, name: str):
+    path = _jobs().file(simulation_id, name)
+    response = send_file(path, mimetype=_FILE_TYPES[name], max_age=3600)
+    response.headers["X-Content-Type-Options"] = "nosniff"
+    return response

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from copy import deepcopy
 
+from ..ontologies.loading import FORMATS
+
 _NAME = {"type": "string", "minLength": 1, "maxLength": 200}
 _DIMS = {
     "type": ["array", "null"],
@@ -89,6 +91,14 @@ _ERROR = {
                 },
                 "entity": {"type": "string"},
                 "id": {"type": "string"},
+                "motion": {"type": "string", "description": "The motion the tool does not fit (infeasible_motion)."},
+                "action_radius": {"type": "object", "properties": {"upper": {"type": "number"}, "lower": {"type": "number"}}},
+                "container_extent_m": {"type": "number"},
+                "tool_extent_m": {"type": "number"},
+                "limit": {"type": "integer", "description": "How many simulations the queue holds (queue_full)."},
+                "status": {"enum": ["queued", "running", "done", "failed"]},
+                "phase": {"type": "string", "description": "The phase of a simulation that failed."},
+                "phases": {"type": "array", "items": {"type": "object"}},
             },
         }
     },
@@ -162,7 +172,7 @@ _DOCUMENT = {
         "/api/ontologies": {
             "post": {
                 "operationId": "uploadOntology",
-                "summary": "Upload an ontology file in any syntax read (RDF/XML, Turtle, N-Triples, N3, JSON-LD, TriG, OWL/XML, functional, Manchester).",
+                "summary": "Upload an ontology file in any syntax read (RDF/XML, Turtle, N-Triples, N3, JSON-LD, TriG, OWL/XML, functional, Manchester, OBO).",
                 "description": (
                     "The syntax is recognised by content first, file name second. owl:imports are listed, never fetched; "
                     "external entities and DTDs, parameter entities, entity bombs and nesting over 64 levels are refused "
@@ -360,7 +370,7 @@ _DOCUMENT = {
                 "properties": {
                     "id": {"type": "string", "pattern": "^(mixing|[A-Za-z0-9_-]{22})$"},
                     "name": {"type": "string", "minLength": 1, "description": "The uploaded file's name, for display."},
-                    "format": {"enum": ["rdfxml", "turtle", "ntriples", "n3", "jsonld", "trig", "owlxml", "ofn", "omn"]},
+                    "format": {"enum": list(FORMATS)},
                     "stats": {
                         "type": "object",
                         "required": ["triples", "classes", "individuals", "object_properties", "data_properties", "annotation_properties"],
@@ -596,6 +606,157 @@ _GRAPH_SCHEMAS = {
 
 _DOCUMENT["paths"].update(_GRAPH_PATHS)
 _DOCUMENT["components"]["schemas"].update(_GRAPH_SCHEMAS)
+
+
+# ---- simulations
+
+_SIM_ID = {"name": "id", "in": "path", "required": True, "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-]{22}$"},
+           "description": "The simulation's id, from POST /api/simulations."}
+_SIM_ERROR = {"oneOf": [{"type": "null"}, _ERROR["properties"]["error"]]}
+_SIM_PATHS = {
+    "/api/simulations": {
+        "post": {
+            "operationId": "createSimulation",
+            "summary": "Infer the plan, then run it on a simulated Panda in headless pybullet, in a worker process of its own.",
+            "description": (
+                "The request is an inference request (as /api/infer) with optional settings. Bad requests answer at once "
+                "with the inference's errors; a tool that does not fit its motion answers 422 infeasible_motion with the "
+                "numbers unless settings.force is true. The container is held by a fixture (a fixed constraint) in place "
+                "of a second arm. When the queue is full: 429 queue_full."
+            ),
+            "requestBody": {"required": True, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SimulationRequest"}}}},
+            "responses": {
+                "202": {
+                    "description": "Queued; poll status_url.",
+                    "headers": {"Location": {"description": "The status URL.", "schema": {"type": "string"}}},
+                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SimulationCreated"}}},
+                },
+                "400": {"$ref": "#/components/responses/Error"},
+                "415": {"$ref": "#/components/responses/Error"},
+                "422": {"$ref": "#/components/responses/Error"},
+                "429": {"$ref": "#/components/responses/Error"},
+            },
+        }
+    },
+    "/api/simulations/{id}": {
+        "get": {
+            "operationId": "getSimulation",
+            "summary": "A simulation's status and progress; its result once done, its error once failed.",
+            "parameters": [_SIM_ID],
+            "responses": {
+                "200": {"description": "The simulation.", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Simulation"}}}},
+                "404": {"$ref": "#/components/responses/Error"},
+            },
+        }
+    },
+    "/api/simulations/{id}/{file}": {
+        "get": {
+            "operationId": "getSimulationFile",
+            "summary": "A finished simulation's snapshot (PNG), trajectory plot (SVG, planned and executed) or waypoints (CSV).",
+            "parameters": [_SIM_ID, {"name": "file", "in": "path", "required": True,
+                                     "schema": {"enum": ["snapshot.png", "trajectory.svg", "planned.csv", "executed.csv"]}}],
+            "responses": {
+                "200": {"description": "The file.", "content": {
+                    "image/png": {"schema": {"type": "string", "contentEncoding": "binary"}},
+                    "image/svg+xml": {"schema": {"type": "string"}},
+                    "text/csv": {"schema": {"type": "string"}},
+                }},
+                "404": {"$ref": "#/components/responses/Error"},
+            },
+        }
+    },
+}
+_POINTS = {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}}
+_SIM_SCHEMAS = {
+    "SimulationRequest": {
+        "type": "object",
+        "required": ["task", "ingredients"],
+        "additionalProperties": False,
+        "properties": {
+            **_DOCUMENT["components"]["schemas"]["InferRequest"]["properties"],
+            "settings": {
+                "type": "object",
+                "additionalProperties": False,
+                "properties": {
+                    "force": {"type": "boolean", "default": False, "description": "Run a motion the tool does not fit, to see the contacts."},
+                    "density": {"type": "number", "exclusiveMinimum": 0, "maximum": 1000, "description": "Waypoints per metre of path (default 250)."},
+                    "repetitions": {"type": "integer", "minimum": 1, "maximum": 10, "description": "Repetitions of each motion (default per motion)."},
+                },
+            },
+        },
+    },
+    "SimulationCreated": {
+        "type": "object",
+        "required": ["id", "status_url"],
+        "properties": {"id": {"type": "string"}, "status_url": {"type": "string"}},
+    },
+    "Simulation": {
+        "type": "object",
+        "required": ["id", "status", "progress", "result", "error"],
+        "properties": {
+            "id": {"type": "string"},
+            "status": {"enum": ["queued", "running", "done", "failed"]},
+            "progress": {"type": "number", "minimum": 0, "maximum": 1},
+            "phase": {"type": ["string", "null"], "description": "The phase running or last done."},
+            "result": {"oneOf": [{"type": "null"}, {"$ref": "#/components/schemas/SimulationResult"}]},
+            "error": _SIM_ERROR,
+        },
+    },
+    "SimulationResult": {
+        "type": "object",
+        "required": ["motions", "metrics", "phases", "snapshot_url", "plot_url"],
+        "properties": {
+            "motions": {"type": "array", "items": {"type": "string"}, "minItems": 1},
+            "feasible": {"type": "boolean"},
+            "forced": {"type": "boolean"},
+            "metrics": {
+                "type": "object",
+                "required": ["tracking_error_mm", "tool_container_contacts", "max_radius_m", "waypoints", "sim_time_s", "wall_time_s"],
+                "properties": {
+                    "tracking_error_mm": {
+                        "type": "object", "required": ["mean", "max"],
+                        "properties": {"mean": {"type": "number", "minimum": 0}, "max": {"type": "number", "minimum": 0}},
+                        "description": "Distance of the executed tool tip from the planned waypoint, at every waypoint.",
+                    },
+                    "tool_container_contacts": {"type": "integer", "minimum": 0, "description": "Simulation steps with contact between tool and container."},
+                    "max_radius_m": {"type": "number", "minimum": 0, "description": "Largest distance of the executed tip from the container's axis while mixing."},
+                    "waypoints": {"type": "integer", "minimum": 1},
+                    "sim_time_s": {"type": "number", "minimum": 0},
+                    "wall_time_s": {"type": "number", "minimum": 0},
+                    "realtime_factor": {"type": "number"},
+                    "planned_max_radius_m": {"type": "number"},
+                    "container_moved_mm": {"type": "number"},
+                },
+            },
+            "phases": {"type": "array", "items": {
+                "type": "object",
+                "required": ["name", "ok", "wall_time_s"],
+                "properties": {
+                    "name": {"type": "string"}, "ok": {"type": "boolean"}, "wall_time_s": {"type": "number", "minimum": 0},
+                    "sim_time_s": {"type": "number"}, "contacts": {"type": "integer"}, "task_tree_step": {"type": "integer"},
+                    "reason": {"type": "string"},
+                },
+            }},
+            "setup": {"type": "object", "description": "The robot, the fixture holding the container, the tool and container bodies, the settings."},
+            "trajectory": {
+                "type": "object",
+                "required": ["planned", "executed"],
+                "properties": {
+                    "planned": {"type": "object", "required": ["points", "segments", "motions"], "properties": {"points": _POINTS}},
+                    "executed": {**_POINTS, "description": "The tip at each planned waypoint, in the container's frame."},
+                },
+            },
+            "warnings": {"type": "array", "items": {"type": "string"}},
+            "snapshot_url": {"type": "string"},
+            "plot_url": {"type": "string"},
+            "planned_csv_url": {"type": "string"},
+            "executed_csv_url": {"type": "string"},
+        },
+    },
+}
+
+_DOCUMENT["paths"].update(_SIM_PATHS)
+_DOCUMENT["components"]["schemas"].update(_SIM_SCHEMAS)
 
 
 def openapi_document() -> dict:

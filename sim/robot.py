@@ -1,0 +1,146 @@
+"""The arm: a Franka Emika Panda from pybullet_data, driven by inverse kinematics and joint position control."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+import pybullet
+import pybullet_data
+from pybullet_utils.bullet_client import BulletClient
+
+ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
+FINGER_JOINTS = (9, 10)
+HAND_LINK = 8
+GRASP_LINK = 11  # panda_grasptarget: between the finger pads
+FINGER_OPEN = 0.04
+# a gripper pointing straight down, fingers closing along the world's y axis
+DOWN = tuple(pybullet.getQuaternionFromEuler((np.pi, 0.0, 0.0)))
+REST = (0.0, -0.6, 0.0, -2.4, 0.0, 1.8, 0.785)
+URDF = "franka_panda/panda.urdf"
+
+
+class Kinematics:
+    """A Panda alone on a DIRECT client of its own, for inverse kinematics warm-started from the last answer."""
+
+    def __init__(self, base_position: Sequence[float], *, iterations: int = 60, threshold: float = 1e-6,
+                 tolerance: float = 2e-4, refinements: int = 3) -> None:
+        self.client = BulletClient(connection_mode=pybullet.DIRECT)
+        self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
+        self.id = self.client.loadURDF(
+            URDF, list(base_position), useFixedBase=True,
+            flags=pybullet.URDF_IGNORE_VISUAL_SHAPES | pybullet.URDF_IGNORE_COLLISION_SHAPES,
+        )
+        self.iterations = iterations
+        self.threshold = threshold
+        self.tolerance = tolerance
+        self.refinements = refinements
+        self.q = np.array(REST, dtype=float)
+        self.set(self.q)
+
+    def set(self, q: Sequence[float]) -> None:
+        """Start the next solution from joint positions q."""
+        self.q = np.array(q, dtype=float)
+        for j, v in zip(ARM_JOINTS, self.q):
+            self.client.resetJointState(self.id, j, v)
+
+    def position(self) -> np.ndarray:
+        return np.array(self.client.getLinkState(self.id, GRASP_LINK, computeForwardKinematics=True)[4])
+
+    def solve(self, position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+        """Joint positions that put the grasp point at position with orientation, near the previous answer."""
+        # the damped least squares without null-space arrays is the precise one (0.03 mm against 0.8 mm);
+        # starting each solution from the last keeps the redundant elbow where it was
+        goal = np.asarray(position, dtype=float)
+        aim = goal.copy()
+        for _ in range(self.refinements):
+            q = self.client.calculateInverseKinematics(
+                self.id, GRASP_LINK, aim.tolist(), list(orientation),
+                maxNumIterations=self.iterations, residualThreshold=self.threshold,
+            )
+            self.set(q[: len(ARM_JOINTS)])
+            miss = goal - self.position()
+            if np.linalg.norm(miss) < self.tolerance:
+                break
+            aim = aim + miss
+        return self.q.copy()
+
+    def close(self) -> None:
+        if self.client._client >= 0:
+            self.client.disconnect()
+
+
+class Panda:
+    """A Panda fixed on the table of one physics client; moves its grasp point with IK and position control."""
+
+    def __init__(self, client, base_position: Sequence[float], *, ik_iterations: int = 60,
+                 ik_threshold: float = 1e-6, position_gain: float = 0.3, velocity_gain: float = 1.0) -> None:
+        self.client = client
+        self.id = client.loadURDF(
+            str(pybullet_data.getDataPath() + "/" + URDF), list(base_position),
+            useFixedBase=True,
+        )
+        infos = [client.getJointInfo(self.id, j) for j in ARM_JOINTS]
+        self.lower = [i[8] for i in infos]
+        self.upper = [i[9] for i in infos]
+        self.max_force = [i[10] for i in infos]
+        self.max_velocity = [i[11] for i in infos]
+        self.kinematics = Kinematics(base_position, iterations=ik_iterations, threshold=ik_threshold)
+        self.position_gain = position_gain
+        self.velocity_gain = velocity_gain
+        self._fingers = FINGER_OPEN
+        self.reset(REST)
+
+    def reset(self, q: Sequence[float]) -> None:
+        """Put the arm at joint positions q at once, fingers open, and hold it there."""
+        for j, v in zip(ARM_JOINTS, q):
+            self.client.resetJointState(self.id, j, v)
+        for j in FINGER_JOINTS:
+            self.client.resetJointState(self.id, j, self._fingers)
+        self.command(q)
+        self.grip(self._fingers)
+        self.kinematics.set(q)
+
+    def joints(self) -> np.ndarray:
+        """The arm's seven joint positions."""
+        return np.array([s[0] for s in self.client.getJointStates(self.id, ARM_JOINTS)])
+
+    def ik(self, position: Sequence[float], orientation: Sequence[float] = DOWN) -> np.ndarray:
+        """Joint positions that put the grasp point at position with orientation, near the last ones asked for."""
+        return np.clip(self.kinematics.solve(position, orientation), self.lower, self.upper)
+
+    def command(self, q: Sequence[float], velocity: Sequence[float] | None = None) -> None:
+        """Drive the arm's joints towards q (with a feed-forward joint velocity when given)."""
+        n = len(ARM_JOINTS)
+        self.client.setJointMotorControlArray(
+            self.id, ARM_JOINTS, pybullet.POSITION_CONTROL, targetPositions=list(q),
+            targetVelocities=list(velocity) if velocity is not None else [0.0] * n,
+            forces=self.max_force, positionGains=[self.position_gain] * n, velocityGains=[self.velocity_gain] * n,
+        )
+
+    def grip(self, width_per_finger: float, force: float = 20.0) -> None:
+        """Drive both fingers to width_per_finger from the centre (0 closed, 0.04 open)."""
+        self._fingers = float(width_per_finger)
+        self.client.setJointMotorControlArray(
+            self.id, FINGER_JOINTS, pybullet.POSITION_CONTROL, targetPositions=[self._fingers] * 2, forces=[force] * 2,
+        )
+
+    def fingers(self) -> float:
+        """The mean finger position (0 closed, 0.04 open)."""
+        return float(np.mean([s[0] for s in self.client.getJointStates(self.id, FINGER_JOINTS)]))
+
+    def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World position and orientation (quaternion) of the grasp point."""
+        state = self.client.getLinkState(self.id, GRASP_LINK, computeForwardKinematics=True)
+        return np.array(state[4]), np.array(state[5])
+
+    def link_com_pose(self, link: int) -> tuple[tuple, tuple]:
+        """World pose of a link's centre of mass, the frame constraints are given in."""
+        state = self.client.getLinkState(self.id, link, computeForwardKinematics=True)
+        return state[0], state[1]
+
+    def links(self) -> range:
+        return range(-1, self.client.getNumJoints(self.id))
+
+    def close(self) -> None:
+        self.kinematics.close()

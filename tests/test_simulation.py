@@ -1,0 +1,226 @@
+"""The pybullet simulation in this process: the scene's bodies, every motion type in two containers, forced runs."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import backend
+from backend.errors import InfeasibleMotionError, MissingDimensionsError, RequestError
+from sim.plan import simulate
+from sim.scene import RIM_TOLERANCE, TABLE_TOP, Scene, ellipse_segments
+from sim.settings import MAX_DENSITY, MAX_REPETITIONS, Settings, check
+
+# (task, ingredients, tool) for each motion type: the rule table of the mixing knowledge, section 4
+MOTION_CASES = {
+    "CircularMotion": ("stir", ["milk"], "wooden spoon"),
+    "WhirlstormMotion": ("mix", ["milk", "flour"], "whisk"),
+    "HorizontalEllipticalMotion": ("beat", ["butter"], "fork"),
+    "FoldingMotion": ("fold", ["flour"], "spoon"),
+    "WhirlstormThenHorizontal": ("stir", ["butter"], "whisk"),
+}
+CONTAINERS = ("pot", "salad bowl")
+PHASES = ["go to tool", "grasp tool", "lift tool", "go to container", "hold container", "move tool to start pose"]
+AFTER = ["lift tool from container", "put tool back", "release tool"]
+
+_runs: dict = {}
+
+
+def infer(task, ingredients, tool, container, **kw):
+    return backend.infer(task=task, ingredients=ingredients, tool=tool, container=container, **kw)
+
+
+def run_of(motion: str, container: str, **settings):
+    """One run per case and settings for the whole session."""
+    key = (motion, container, tuple(sorted(settings.items())))
+    if key not in _runs:
+        task, ingredients, tool = MOTION_CASES.get(motion, ("stir", ["milk"], motion))
+        _runs[key] = simulate(infer(task, ingredients, tool, container), Settings(**settings))
+    return _runs[key]
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+@pytest.mark.parametrize("motion", list(MOTION_CASES))
+def test_every_motion_type_runs_without_contact_and_within_5_mm(motion, container):
+    run = run_of(motion, container)
+    result = run.result
+    metrics = result["metrics"]
+    expected = ["WhirlstormMotion", "HorizontalEllipticalMotion"] if motion == "WhirlstormThenHorizontal" else [motion]
+    assert result["motions"] == expected
+    assert all(p["ok"] for p in result["phases"]), result["phases"]
+    assert metrics["tool_container_contacts"] == 0
+    assert metrics["tracking_error_mm"]["max"] < 5.0
+    assert 0 <= metrics["tracking_error_mm"]["mean"] <= metrics["tracking_error_mm"]["max"]
+
+
+@pytest.mark.parametrize("container", CONTAINERS)
+@pytest.mark.parametrize("motion", list(MOTION_CASES))
+def test_the_executed_tip_stays_within_the_upper_action_radius(motion, container):
+    result = run_of(motion, container).result
+    upper = max(r["upper"] for r in result["metrics"]["action_radius_m"])
+    assert result["metrics"]["max_radius_m"] <= upper + 0.001
+
+
+def test_phases_follow_the_task_tree_one_execute_phase_per_motion():
+    result = run_of("WhirlstormThenHorizontal", "pot").result
+    names = [p["name"] for p in result["phases"]]
+    assert names == [*PHASES, "execute WhirlstormMotion", "execute HorizontalEllipticalMotion", *AFTER]
+    assert all(set(p) >= {"name", "ok", "wall_time_s"} and p["wall_time_s"] >= 0 for p in result["phases"])
+    steps = [p["task_tree_step"] for p in result["phases"]]
+    assert steps == sorted(steps)
+
+
+def test_the_executed_trajectory_is_sampled_at_every_planned_waypoint():
+    run = run_of("FoldingMotion", "salad bowl")
+    assert run.executed.shape == run.planned.points.shape
+    assert run.result["metrics"]["waypoints"] == len(run.planned.points)
+    assert len(run.result["trajectory"]["executed"]) == len(run.result["trajectory"]["planned"]["points"])
+    error = np.linalg.norm(run.executed - run.planned.points, axis=1) * 1000
+    assert math.isclose(error.max(), run.result["metrics"]["tracking_error_mm"]["max"], abs_tol=0.01)
+
+
+def test_the_result_has_the_fields_of_the_api_spec_and_names_the_fixture(validate):
+    result = dict(run_of("CircularMotion", "pot").result, snapshot_url="/s.png", plot_url="/t.svg")
+    validate(result, "SimulationResult")
+    metrics = result["metrics"]
+    assert set(metrics) >= {"tracking_error_mm", "tool_container_contacts", "max_radius_m", "waypoints", "sim_time_s", "wall_time_s"}
+    assert metrics["sim_time_s"] > 0 and metrics["wall_time_s"] > 0
+    assert "fixture" in result["setup"]["container_holder"] and "Panda" in result["setup"]["robot"]
+
+
+def test_the_fixture_keeps_the_container_in_place():
+    assert run_of("HorizontalEllipticalMotion", "pot").result["metrics"]["container_moved_mm"] < 1.0
+
+
+def test_the_snapshot_is_a_png_of_the_requested_size():
+    png = run_of("CircularMotion", "salad bowl").snapshot_png
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+    assert (width, height) == Settings().snapshot_size
+
+
+def test_the_plot_is_svg_with_planned_and_executed_paths():
+    svg = run_of("WhirlstormMotion", "pot").svg
+    root = ET.fromstring(svg)
+    assert root.tag.endswith("svg")
+    assert len([e for e in root.iter() if e.tag.endswith(("polyline", "path"))]) >= 2
+
+
+def test_a_forced_motion_beyond_the_rim_registers_contacts():
+    inference = infer("stir", ["milk"], "whisk", "pasta bowl")
+    assert inference["motions"][0]["feasible"] is False
+    result = simulate(inference, Settings(force=True)).result
+    assert result["forced"] is True
+    assert result["metrics"]["tool_container_contacts"] > 0
+    assert sum(p["contacts"] for p in result["phases"]) == result["metrics"]["tool_container_contacts"]
+
+
+def test_an_infeasible_motion_is_refused_with_the_numbers():
+    with pytest.raises(InfeasibleMotionError) as info:
+        simulate(infer("stir", ["milk"], "whisk", "pasta bowl"))
+    error = info.value.to_dict()["error"]
+    assert error["code"] == "infeasible_motion" and info.value.status == 422
+    assert error["action_radius"]["upper"] == pytest.approx(-0.006)
+    assert error["container_extent_m"] == 0.14 and error["tool_extent_m"] == 0.11
+    assert "-0.006" in error["message"] and "force" in error["message"]
+
+
+def test_a_run_without_a_tool_size_is_refused():
+    with pytest.raises(MissingDimensionsError):
+        check(backend.infer(task="stir", ingredients=["milk"], container="pot"))
+
+
+@pytest.mark.parametrize("settings, field", [
+    ([], "settings"),
+    ({"speed": 2}, "settings.speed"),
+    ({"force": "yes"}, "settings.force"),
+    ({"density": 0}, "settings.density"),
+    ({"density": MAX_DENSITY + 1}, "settings.density"),
+    ({"density": True}, "settings.density"),
+    ({"repetitions": 0}, "settings.repetitions"),
+    ({"repetitions": MAX_REPETITIONS + 1}, "settings.repetitions"),
+    ({"repetitions": 1.5}, "settings.repetitions"),
+])
+def test_bad_settings_name_the_field(settings, field):
+    with pytest.raises(RequestError) as info:
+        Settings.from_json(settings)
+    assert info.value.fields["field"] == field
+
+
+def test_good_settings_are_kept():
+    settings = Settings.from_json({"force": True, "density": 300, "repetitions": 2})
+    assert settings.to_json() == {"force": True, "density": 300.0, "repetitions": 2}
+
+
+# ---- the scene
+
+
+@pytest.fixture(scope="module")
+def scene():
+    with Scene(container=(0.31, 0.37, 0.11), tool=(0.11, 0.08, 0.31), tool_name="Whisk") as s:
+        yield s
+
+
+def _ray_in(scene, body, axis: int, height: float, centre, side: float = 1.0) -> float:
+    """How far from centre a horizontal ray from outside, along axis from side, first meets body."""
+    start, end = [*centre, height], [*centre, height]
+    start[axis] += side
+    hit = scene.client.rayTest(start, end)[0]
+    assert hit[0] == body
+    return abs(hit[3][axis] - centre[axis])
+
+
+def test_the_container_has_its_real_size(scene):
+    centre, mid = list(scene.container.centre), TABLE_TOP + 0.05
+    assert _ray_in(scene, scene.container.id, 0, mid, centre) == pytest.approx(0.31 / 2, abs=0.0006)
+    assert _ray_in(scene, scene.container.id, 1, mid, centre) == pytest.approx(0.37 / 2, abs=0.0006)
+    top = scene.client.rayTest([centre[0] + 0.153, centre[1], TABLE_TOP + 0.5], [centre[0] + 0.153, centre[1], TABLE_TOP])[0]
+    assert top[3][2] == pytest.approx(TABLE_TOP + 0.11, abs=0.0005)
+
+
+@pytest.mark.parametrize("a, b", [(0.155, 0.185), (0.125, 0.125), (0.07, 0.07), (0.04, 0.04)])
+def test_the_segmented_wall_is_round_to_half_a_millimetre(a, b):
+    n = ellipse_segments(a, b)
+    theta = np.linspace(0, 2 * np.pi, n + 1)
+    # the farthest a chord strays from the circle through its ends is its sagitta
+    chord_angle = np.diff(theta).max()
+    assert max(a, b) * (1 - math.cos(chord_angle / 2)) <= RIM_TOLERANCE + 1e-9
+
+
+def test_the_container_is_hollow_a_ray_down_its_axis_meets_the_floor(scene):
+    x, y = scene.container.centre
+    hit = scene.client.rayTest([x, y, TABLE_TOP + 0.5], [x, y, TABLE_TOP - 0.1])[0]
+    assert hit[0] == scene.container.id
+    assert hit[3][2] == pytest.approx(scene.container.floor_top, abs=0.001)
+
+
+def test_the_tool_has_its_real_size(scene):
+    from sim.scene import HEADS
+
+    tip = scene.tool_tip()
+    share, outline = HEADS["whisk"]
+    widest = tip[2] + max(outline, key=lambda o: o[1])[0] * share * 0.31
+    axis = [float(tip[0]), float(tip[1])]
+    assert _ray_in(scene, scene.tool.id, 0, widest, axis) == pytest.approx(0.11 / 2, abs=0.001)
+    assert _ray_in(scene, scene.tool.id, 1, widest, axis, side=-1.0) == pytest.approx(0.08 / 2, abs=0.001)
+    down = scene.client.rayTest([*axis, tip[2] + 1.0], [*axis, tip[2] - 0.005])[0]
+    up = scene.client.rayTest([*axis, tip[2] - 0.005], [*axis, tip[2] + 1.0])[0]
+    assert down[3][2] - up[3][2] == pytest.approx(0.31, abs=0.001)
+
+
+def test_the_tool_waits_upright_in_its_stand(scene):
+    tip = scene.tool_tip()
+    scene.step(60)
+    assert np.linalg.norm(scene.tool_tip() - tip) < 1e-4
+    assert tip[2] == pytest.approx(TABLE_TOP + 0.01)
+
+
+def test_the_scene_runs_headless_on_its_own_client(scene):
+    import pybullet
+
+    assert scene.client.getConnectionInfo()["connectionMethod"] == pybullet.DIRECT
+    with Scene(container=(0.25, 0.25, 0.11), tool=(0.06, 0.04, 0.25), tool_name="Fork") as other:
+        assert other.client._client != scene.client._client
