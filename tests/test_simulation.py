@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import backend
-from backend.errors import InfeasibleMotionError, MissingDimensionsError, RequestError
+from backend.errors import InfeasibleMotionError, MissingDimensionsError, PhaseFailedError, RequestError
 from sim.plan import simulate
 from sim.scene import RIM_TOLERANCE, TABLE_TOP, Scene, ellipse_segments
 from sim.settings import MAX_DENSITY, MAX_REPETITIONS, Settings, check
@@ -126,6 +126,17 @@ def test_an_infeasible_motion_is_refused_with_the_numbers():
     assert error["action_radius"]["upper"] == pytest.approx(-0.006)
     assert error["container_extent_m"] == 0.14 and error["tool_extent_m"] == 0.11
     assert "-0.006" in error["message"] and "force" in error["message"]
+
+
+def test_a_failing_phase_stops_the_run_and_says_why():
+    # a metre-long tool puts its handle beyond the Panda's reach
+    inference = backend.infer(task="stir", ingredients=["milk"], tool_dimensions=[0.05, 0.05, 1.0], container="pot")
+    with pytest.raises(PhaseFailedError) as info:
+        simulate(inference)
+    error = info.value.to_dict()["error"]
+    assert error["code"] == "phase_failed" and error["phase"] == "go to tool"
+    assert [(p["name"], p["ok"]) for p in error["phases"]] == [("go to tool", False)]
+    assert "mm from its goal" in error["phases"][-1]["reason"] and error["phases"][-1]["reason"] in error["message"]
 
 
 def test_a_run_without_a_tool_size_is_refused():
