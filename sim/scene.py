@@ -147,10 +147,13 @@ class Scene:
         floor_visual = self._mesh(*_ellipsoid_stack([(0.0, 1.0), (1.0, 1.0)], ia, ib, WALL * 1.01, closed=True), COLOURS["floor"])
         x, y = CONTAINER_AT
         k = len(walls)
+        # a link without a visual shape is drawn as its collision boxes: the others get a speck inside the wall
+        speck = c.createVisualShape(pybullet.GEOM_SPHERE, radius=1e-4, rgbaColor=COLOURS["container"],
+                                    visualFramePosition=[ax - WALL / 2, 0, height / 2])
         body = c.createMultiBody(
             baseMass=0.2, baseCollisionShapeIndex=floor, baseVisualShapeIndex=floor_visual,
             basePosition=[x, y, TABLE_TOP],
-            linkMasses=[0.6 / k] * k, linkCollisionShapeIndices=walls, linkVisualShapeIndices=[wall_visual] + [-1] * (k - 1),
+            linkMasses=[0.6 / k] * k, linkCollisionShapeIndices=walls, linkVisualShapeIndices=[wall_visual] + [speck] * (k - 1),
             linkPositions=[[0, 0, 0]] * k, linkOrientations=[[0, 0, 0, 1]] * k, linkInertialFramePositions=[[0, 0, 0]] * k,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * k, linkParentIndices=[0] * k,
             linkJointTypes=[pybullet.JOINT_FIXED] * k, linkJointAxis=[[0, 0, 1]] * k,

@@ -208,6 +208,14 @@ def test_the_container_is_hollow_a_ray_down_its_axis_meets_the_floor(scene):
     assert hit[3][2] == pytest.approx(scene.container.floor_top, abs=0.001)
 
 
+def test_the_container_is_drawn_as_its_meshes_not_as_its_collision_boxes(scene):
+    import pybullet
+
+    shapes = scene.client.getVisualShapeData(scene.container.id)
+    assert {s[2] for s in shapes} <= {pybullet.GEOM_MESH, pybullet.GEOM_SPHERE}
+    assert all(s[3][0] <= 1e-3 for s in shapes if s[2] == pybullet.GEOM_SPHERE)
+
+
 def test_the_tool_has_its_real_size(scene):
     from sim.scene import HEADS
 
