@@ -6,6 +6,7 @@ import { SearchBox } from './search.js';
 import { renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
+import { SimulationPanel } from './simulation.js';
 
 const state = { ontology: 'mixing', views: ['classes'], ontologies: [] };
 const $ = (id) => document.getElementById(id);
@@ -106,10 +107,12 @@ new SearchBox({
 });
 
 const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });
+const simulation = new SimulationPanel($('sim'));
 new InferencePanel({
   form: $('infer-form'),
   result: $('infer-result'),
   graph,
+  onResult: (request, answer) => simulation.setPlan(request, answer),
 });
 
 window.addEventListener('error', (e) => showError('Something went wrong on this page.', e.error || e.message));
