@@ -101,8 +101,8 @@ def test_the_mixing_graph_is_drawn_with_its_legend_within_two_seconds(page):
     page.wait_for_selector(READY, timeout=5000)
     elapsed = time.perf_counter() - start
     metrics = page.evaluate("window.graphView.metrics")
-    assert elapsed < 2.0, f"ready {elapsed:.2f} s after navigation"
-    assert metrics["started"] + metrics["ready"] < 2000  # from navigation start, by the page's own clock
+    in_page = metrics["started"] + metrics["ready"]  # from navigation start, by the page's own clock
+    assert elapsed < 2.0 and in_page < 2000, f"ready {elapsed:.2f} s after navigation ({in_page:.0f} ms by the page's clock)"
     canvas = page.locator("[data-testid=graph] canvas")
     expect(canvas).to_be_visible()
     assert canvas.bounding_box()["width"] > 600
@@ -115,6 +115,7 @@ def test_the_mixing_graph_is_drawn_with_its_legend_within_two_seconds(page):
         expect(legend).to_contain_text(group)
     expect(page.get_by_test_id("graph-status")).to_contain_text("67 classes")
     expect(page.get_by_test_id("ontology-select")).to_have_value("mixing")
+    assert page.locator("header.bar").bounding_box()["height"] < 60, "the toolbar wrapped onto a second row"
     screenshot(page, "graph")
 
 
@@ -239,6 +240,7 @@ def test_every_syntax_uploads_shows_progress_and_switches_the_graph(page):
             labels = set(page.evaluate("window.graphView.data.nodes.map(n => n.label)"))
             assert {"ladle", "spatula", "utensil", "soup"} <= labels
     assert page.evaluate("window.progressSeen") >= len(files)
+    assert page.locator("header.bar").bounding_box()["height"] < 60, "the toolbar wrapped onto a second row"
     screenshot(page, "upload-soma-home")
     listed = page.get_by_test_id("ontology-select").locator("option").all_inner_texts()
     assert listed[0].startswith("mixing")

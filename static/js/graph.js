@@ -10,6 +10,8 @@ const FIXED = {
 };
 export const SMALL_GRAPH = 400; // up to this many nodes, a short physics run tidies the layout
 const LOD_EDGES = 1500; // more visible edges than this: drawn as one thin stroke, no labels or arrows
+const NODE_SIZE = 10;
+const LOD_NODE_PX = 2.5; // nodes smaller than this on screen (radius): one filled path per colour, no labels
 
 export function groupColours(groups) {
   const colours = {};
@@ -36,7 +38,7 @@ export function visOptions(count, colours, { mini = false } = {}) {
       stabilization: { enabled: true, iterations: mini ? 120 : 250, updateInterval: 50, fit: true },
     },
     nodes: {
-      shape: 'dot', size: 10, borderWidth: 1,
+      shape: 'dot', size: NODE_SIZE, borderWidth: 1,
       font: { size: 14, face: 'system-ui, sans-serif', color: '#1f2933' },
       scaling: { min: 10, max: 10, label: { enabled: true, min: 14, max: 14, drawThreshold: big ? 7 : 3 } },
     },
@@ -58,7 +60,7 @@ function shade(hex) {
 
 export function styleData(data) {
   const nodes = data.nodes.map((n) => {
-    const node = { ...n, value: 1 };
+    const node = { ...n };
     if (n.kind === 'expression') { node.shape = 'box'; node.font = { size: 12, face: 'ui-monospace, monospace' }; node.margin = 4; }
     else if (n.kind === 'value' || n.kind === 'datatype') { node.shape = 'box'; node.font = { size: 11 }; node.margin = 3; }
     else if (n.kind === 'thing') { node.shape = 'star'; node.size = 16; }
@@ -68,7 +70,7 @@ export function styleData(data) {
     return node;
   });
   const edges = data.edges.map((e) => {
-    const edge = { ...e, value: 1 };
+    const edge = { ...e };
     if (e.kind === 'subClassOf' || e.kind === 'implicit' || e.kind === 'equivalentClass') edge.arrows = { to: { enabled: true, scaleFactor: 0.5 } };
     if (e.kind === 'implicit') edge.color = { color: '#c9d1da' };
     if (e.kind === 'restriction') edge.color = { color: '#7d8fa3' };
@@ -78,6 +80,46 @@ export function styleData(data) {
 }
 
 // vis-network culls nodes outside the view but draws every edge; on big graphs edges are most of a redraw.
+// Zoomed far out, vis-network's per-node drawing (save, arc, fill, stroke, restore, label checks) is most of a
+// redraw; nodes a few pixels wide look the same as squares filled in one path per colour.
+export function batchNodes(network) {
+  const renderer = network.renderer;
+  const body = network.body;
+  const canvas = network.canvas;
+  const drawNodes = renderer._drawNodes;
+  renderer._drawNodes = function drawNodesBatched(ctx, alwaysShow = false) {
+    const scale = body.view.scale;
+    if (alwaysShow || scale * NODE_SIZE >= LOD_NODE_PX) return drawNodes.call(this, ctx, alwaysShow);
+    const m = 20;
+    const tl = canvas.DOMtoCanvas({ x: -m, y: -m });
+    const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
+    const r = Math.max(NODE_SIZE, 1.2 / scale); // never under about a pixel, so no node vanishes
+    const byColour = new Map();
+    const onTop = [];
+    for (const id of body.nodeIndices) {
+      const n = body.nodes[id];
+      if (n.hover || n.selected) { onTop.push(n); continue; }
+      if (n.x < tl.x || n.x > br.x || n.y < tl.y || n.y > br.y) continue;
+      const colour = n.options.color.background;
+      let xy = byColour.get(colour);
+      if (!xy) { xy = []; byColour.set(colour, xy); }
+      xy.push(n.x, n.y);
+    }
+    for (const [colour, xy] of byColour) {
+      ctx.beginPath();
+      for (let i = 0; i < xy.length; i += 2) ctx.rect(xy[i] - r, xy[i + 1] - r, 2 * r, 2 * r);
+      ctx.fillStyle = colour;
+      ctx.fill();
+    }
+    const labels = [];
+    for (const n of onTop) {
+      const later = n.draw(ctx);
+      if (later.drawExternalLabel) labels.push(later.drawExternalLabel);
+    }
+    return { drawExternalLabels: () => { for (const draw of labels) draw(); } };
+  };
+}
+
 export function cullEdges(network) {
   const renderer = network.renderer;
   const body = network.body;
@@ -107,14 +149,17 @@ export function cullEdges(network) {
       for (const e of edges) e.draw(ctx);
       return;
     }
+    ctx.lineWidth = 1 / body.view.scale;
+    ctx.strokeStyle = 'rgba(120,130,145,0.45)';
     ctx.beginPath();
+    let segments = 0;
     for (const e of edges) {
       if (e.selected || e.hover) continue;
       ctx.moveTo(e.from.x, e.from.y);
       ctx.lineTo(e.to.x, e.to.y);
+      // Chromium rasterises a few hundred segments per stroke much faster than all of them in one path
+      if (++segments % 500 === 0) { ctx.stroke(); ctx.beginPath(); }
     }
-    ctx.lineWidth = 1 / body.view.scale;
-    ctx.strokeStyle = 'rgba(120,130,145,0.45)';
     ctx.stroke();
     for (const e of edges) if (e.selected || e.hover) e.draw(ctx);
   };
@@ -156,6 +201,7 @@ export class GraphView {
     const options = visOptions(styled.nodes.length, this.colours);
     this.network = new vis.Network(this.container, { nodes: this.nodes, edges: this.edges }, options);
     cullEdges(this.network);
+    if (styled.nodes.length > SMALL_GRAPH) batchNodes(this.network);
     let before = 0;
     this.network.on('beforeDrawing', () => { before = performance.now(); });
     this.network.on('afterDrawing', () => {
