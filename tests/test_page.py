@@ -242,6 +242,23 @@ def test_every_syntax_uploads_shows_progress_and_switches_the_graph(page):
     assert page.evaluate("window.progressSeen") >= len(files)
     assert page.locator("header.bar").bounding_box()["height"] < 60, "the toolbar wrapped onto a second row"
     screenshot(page, "upload-soma-home")
+    # zoomed out on 669 nodes, a click a few pixels beside a node still picks it
+    node_id = page.evaluate("""() => {  // a node on its own, away from the legend and the edges of the view
+        const g = window.graphView, n = g.network, box = g.container.getBoundingClientRect();
+        const legend = document.querySelector('[data-testid=legend]').getBoundingClientRect();
+        const points = Object.entries(n.getPositions()).map(([id, p]) => [id, n.canvasToDOM(p)]);
+        for (const [id, d] of points) {
+          if (d.x < 20 || d.y < 20 || d.x > box.width - 20 || d.y > box.height - 40) continue;
+          if (box.left + d.x > legend.left - 10 && box.left + d.x < legend.right + 10
+              && box.top + d.y > legend.top - 10 && box.top + d.y < legend.bottom + 10) continue;
+          if (points.every(([o, e]) => o === id || (e.x - d.x) ** 2 + (e.y - d.y) ** 2 > 144)) return id;
+        }
+        return null; }""")
+    assert node_id
+    x, y = node_point(page, node_id)
+    assert page.evaluate("window.graphView.network.getScale()") * 10 < 3
+    page.mouse.click(x + 3, y - 2)
+    expect(page.get_by_test_id("node-iri")).to_have_text(node_id)
     listed = page.get_by_test_id("ontology-select").locator("option").all_inner_texts()
     assert listed[0].startswith("mixing")
     assert [t.split(" (")[0] for t in listed[1:]] == names

@@ -211,7 +211,9 @@ export class GraphView {
       if (!this.metrics.firstDraw) this.metrics.firstDraw = performance.now() - t0;
     });
     this.network.on('click', (params) => {
-      if (params.nodes.length) this.onSelect(params.nodes[0]);
+      if (params.nodes.length) { this.onSelect(params.nodes[0]); return; }
+      const near = this.nearestNode(params.pointer.canvas, 5);
+      if (near !== null) { this.network.selectNodes([near]); this.onSelect(near); }
     });
     const ready = () => {
       this.metrics.ready = performance.now() - t0;
@@ -254,6 +256,20 @@ export class GraphView {
   selectGroup(name) {
     const ids = this.nodes.getIds({ filter: (n) => n.group === name });
     this.network.selectNodes(ids);
+  }
+
+  // Zoomed far out a node is a pixel or two wide: a click within a few pixels of one means that node.
+  nearestNode(point, px) {
+    const scale = this.network.getScale();
+    if (scale * NODE_SIZE >= px) return null;
+    const positions = this.network.getPositions();
+    let best = null;
+    let bestD = (px / scale) ** 2;
+    for (const id in positions) {
+      const d = (positions[id].x - point.x) ** 2 + (positions[id].y - point.y) ** 2;
+      if (d < bestD) { bestD = d; best = id; }
+    }
+    return best;
   }
 
   neighbours(id) {
