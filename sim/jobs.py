@@ -72,6 +72,8 @@ def _work(folder: str, inference: dict, settings: dict, conn) -> None:
 
 
 def _alive(pid: int) -> bool:
+    if pid <= 0:  # 0 and -1 would ask about a whole process group
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -185,7 +187,7 @@ class SimulationJobs:
                 status = json.loads(status_path.read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 continue
-            if status.get("status") in ("done", "failed") or _alive(int(status.get("owner", 0)) or -1):
+            if status.get("status") in ("done", "failed") or _alive(int(status.get("owner") or 0)):
                 continue
             if (folder / "result.json").exists():
                 self._set(folder.name, status="done", progress=1.0, error=None)
