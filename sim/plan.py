@@ -17,7 +17,7 @@ import pybullet
 from backend.errors import InfeasibleMotionError, PhaseFailedError
 
 from . import trajectories
-from .robot import DOWN, FINGER_OPEN, GRASP_LINK, HAND_LINK
+from .robot import DOWN, FINGER_OPEN, HAND_LINK
 from .scene import ROBOT_BASE, Scene
 from .settings import Settings, check
 
@@ -25,6 +25,7 @@ ROBOT = "Franka Emika Panda (pybullet_data franka_panda/panda.urdf), fixed on th
 FIXTURE = ("The container is held by a fixture, a fixed constraint to the world, in place of the second arm "
            "the task tree's 'hold container' step asks for; the single Panda holds the tool.")
 Progress = Callable[[float, str], None]
+FREE_SHARES = 5.75  # the free-move phases' weights below, in units of one free move
 
 
 @dataclass
@@ -97,7 +98,7 @@ class _Plan:
         n = len(self.trajectory.points)
         # progress weights: a free move counts like a short motion, the mixing phases by their waypoints
         self._weights = {"free": max(40, n // 12)}
-        self._total = 8 * self._weights["free"] + n
+        self._total = FREE_SHARES * self._weights["free"] + n
         self._done = 0.0
 
     # ---- phases
@@ -125,6 +126,7 @@ class _Plan:
     def run(self) -> Run:
         s = self.settings
         wall0 = time.perf_counter()
+        self.report(0.0, "build scene")
         self.scene = Scene(
             container=self.container_dims, tool=self.tool_dims, tool_name=(self.inference["tool"].get("name")),
             timestep=s.timestep, solver_iterations=s.solver_iterations,
@@ -167,7 +169,7 @@ class _Plan:
             self._move(start, tip=True, what="to the motion's start pose", tolerance=0.005 if not s.force else math.inf)
         for step, (label, lo, hi) in enumerate(self._motion_slices(), 5):
             with self._phase(f"execute {label}", step, hi - lo):
-                self._mix(lo, hi)
+                self._mix(lo, hi, f"execute {label}")
         after = len(self.inference["task_tree"]) - 1
         with self._phase("lift tool from container", after, free / 2):
             tip = self._tip()
@@ -293,7 +295,7 @@ class _Plan:
         slices[-1] = (slices[-1][0], slices[-1][1], n)
         return slices
 
-    def _mix(self, lo: int, hi: int) -> None:
+    def _mix(self, lo: int, hi: int, phase: str) -> None:
         """Track waypoints lo..hi of the trajectory with the tip, recording where the tip really went."""
         points = self.trajectory.points
         executed = np.zeros((hi - lo, 3))
@@ -306,7 +308,7 @@ class _Plan:
                 w, h = self.settings.snapshot_size
                 self.snapshot_png = self.scene.snapshot(w, h)
             if (i - lo) % every == 0:
-                self.report((self._done + i - lo) / self._total, "mixing")
+                self.report((self._done + i - lo) / self._total, phase)
         self.executed = np.vstack([self.executed, executed])
 
     # ---- the result
