@@ -406,3 +406,25 @@ def test_the_graph_exports_as_png_and_json(page):
     assert len(graph["nodes"]) == 128 and len(graph["edges"]) == 135
     assert all(isinstance(n["x"], (int, float)) and isinstance(n["y"], (int, float)) for n in graph["nodes"])
     assert "task" in graph["groups"]
+
+
+def test_the_simulation_button_runs_the_plan_and_shows_metrics_and_pictures(page):
+    open_graph(page)
+    start = page.get_by_test_id("sim-start")
+    expect(start).to_be_disabled()  # nothing to simulate before an inference with a tool and a container
+    infer(page, "stirring task", ["cow milk"], "wooden spoon", "pot")
+    expect(start).to_be_enabled()
+    start.click()
+    expect(page.get_by_test_id("sim-progress")).to_be_visible()
+    result = page.get_by_test_id("sim-result")
+    metrics = result.get_by_test_id("sim-metrics")
+    expect(metrics).to_be_visible(timeout=90_000)
+    expect(metrics).to_contain_text("CircularMotion")
+    expect(metrics.locator("tr").nth(2)).to_contain_text("0")  # no tool-container contact
+    expect(result.get_by_test_id("sim-phases")).to_contain_text("execute CircularMotion")
+    for picture in ("sim-snapshot", "sim-plot"):
+        image = result.get_by_test_id(picture)
+        expect(image).to_be_visible()
+        page.wait_for_function("img => img.complete && img.naturalWidth > 0", arg=image.element_handle())
+    page.get_by_test_id("sim-panel").scroll_into_view_if_needed()
+    screenshot(page, "simulation")
