@@ -506,3 +506,27 @@ def test_broken_obo_is_a_clear_parse_error():
     with pytest.raises(OntologyParseError) as info:
         load_bytes(OBO.replace(b"[Term]\nid: FOOD:0000002", b"[Term\nid FOOD:0000002"), filename="food.obo")
     assert info.value.fields["format"] == "obo"
+
+
+MANCHESTER = "Prefix: : <http://x.org/o#>\nOntology: <http://x.org/o>\nClass: :A\n\n# General axioms\n{block}\n"
+LABEL = 'AnnotationAssertion(<http://www.w3.org/2000/01/rdf-schema#label> <http://x.org/o#A> "a")'
+
+
+def test_a_manchester_general_axioms_block_loads_its_axioms():
+    loaded = load_bytes(MANCHESTER.format(block=LABEL).encode())
+    assert loaded.format == "omn"
+    assert [t.object.value for t in loaded.triples if t.predicate.value.endswith("#label")] == ["a"]
+
+
+@pytest.mark.parametrize("block, line", [
+    ("AnnotationAssertion(<http://ww", 6),
+    (LABEL + "\nClass: :B", 7),
+    ('AnnotationAssertion(rdfs:label :A "a")', 6),
+])
+def test_a_broken_manchester_general_axioms_block_is_refused_not_dropped(block, line):
+    # py-horned-owl alone skips such a block with a warning on stderr and loads the rest
+    with pytest.raises(OntologyParseError) as caught:
+        load_bytes(MANCHESTER.format(block=block).encode(), filename="x.omn")
+    error = caught.value
+    assert error.fields["format"] == "omn" and error.fields["line"] == line
+    assert "General axioms" in error.message and f"line {line}" in error.message

@@ -649,6 +649,8 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
     text = data.decode("utf-8")
     if text.startswith("\ufeff"):
         text = text[1:]
+    if fmt == "omn":
+        _check_general_axioms(text)
     try:
         ontology = pyhornedowl.open_ontology_from_string(text, _HORNED[fmt])
         rdf = ontology.save_to_string("rdf")
@@ -664,6 +666,45 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
             f"The {FORMATS[fmt]} file was read, but its RDF translation does not parse: {exc}.", format=fmt
         ) from None
     return triples, prefixes
+
+
+# py-horned-owl reads what follows this comment in a Manchester file as functional-syntax axioms
+_GENERAL_AXIOMS = re.compile(r"^[ \t]*# General axioms", re.M)
+
+
+def _check_general_axioms(text: str) -> None:
+    """Refuse a Manchester file whose '# General axioms' block does not parse.
+
+    py-horned-owl parses the rest of the file after that comment as functional-syntax axioms and,
+    when they do not parse, drops them with only a warning on stderr: a truncated or hand-edited
+    file would load with its end silently missing.
+    """
+    marker = _GENERAL_AXIOMS.search(text)
+    if marker is None:
+        return
+    wrapped = "Ontology(\n" + text[marker.end():] + "\n)"
+    try:
+        pyhornedowl.open_ontology_from_string(wrapped, "ofn")
+    except BaseException as exc:
+        if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
+            raise
+        error = _horned_error("ofn", exc, len(wrapped))
+        start = text.count("\n", 0, marker.start()) + 1
+        span = re.search(r"ByteSpan\((\d+)\.\.", str(exc))  # validity errors give a byte offset, not a line
+        if "line" in error.fields:
+            fields = {"line": start + error.fields["line"] - 2}
+        elif span:
+            fields = {"line": start + wrapped.encode()[:int(span.group(1))].count(b"\n") - 1}
+        else:
+            fields = {"line": start}
+        detail = error.message.split(": ", 1)[-1] if ": " in error.message else error.message
+        if "undefined prefix" in str(exc):
+            detail = "it uses a prefixed name, and this block is read without the file's prefixes; write full IRIs there."
+        raise OntologyParseError(
+            f"The Manchester syntax file's '# General axioms' block (from line {start}) does not parse as "
+            f"functional-syntax axioms, at line {fields['line']}: {detail}",
+            format="omn", **fields,
+        ) from None
 
 
 def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError:

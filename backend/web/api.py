@@ -105,10 +105,21 @@ def _own_ids() -> list[str]:
     return [i for i in ids if isinstance(i, str)] if isinstance(ids, list) else []
 
 
-def _too_large() -> UploadTooLargeError:
+def _size(limit: int) -> str:
+    return f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
+
+
+def _too_large(*, parsing: bool = False) -> UploadTooLargeError:
     limit = current_app.config["MAX_UPLOAD_BYTES"]
-    size = f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
-    return UploadTooLargeError(f"The upload is larger than the limit of {size}.", limit_bytes=limit)
+    length, most = request.content_length, request.max_content_length
+    if parsing and length is not None and (most is None or length <= most):
+        # within the size limit, so werkzeug's form limits stopped it: a big text field or very many parts
+        return UploadTooLargeError(
+            f"The form holds more than the file: a field other than 'file' over {_size(request.max_form_memory_size)} "
+            f"or more than {request.max_form_parts} parts; send the file alone, as the field 'file'.",
+            limit_bytes=request.max_form_memory_size,
+        )
+    return UploadTooLargeError(f"The upload is larger than the limit of {_size(limit)}.", limit_bytes=limit)
 
 
 @bp.post("/ontologies")
@@ -116,7 +127,7 @@ def upload_ontology():
     try:
         upload = request.files.get("file")
     except RequestEntityTooLarge:
-        raise _too_large() from None
+        raise _too_large(parsing=True) from None
     if upload is None:
         raise RequestError("Send the ontology file as the multipart form field 'file'.", field="file")
     limit = current_app.config["MAX_UPLOAD_BYTES"]
@@ -177,7 +188,8 @@ def _int_arg(name: str, default: int, maximum: int) -> int:
 
 @bp.get("/ontologies/<ontology_id>/graph")
 def ontology_graph(ontology_id: str):
-    views = [v for v in request.args.get("views", "classes").split(",") if v]
+    raw = request.args.get("views", "")
+    views = raw.split(",") if raw else []  # "views=" is the default view; "classes,,properties" is a typo
     unknown = [v for v in views if v not in GRAPH_VIEWS]
     if unknown:
         raise RequestError(f"Unknown view {unknown[0]!r}; the views are {', '.join(GRAPH_VIEWS)}.", field="views")
@@ -185,18 +197,23 @@ def ontology_graph(ontology_id: str):
     return current_app.response_class(body, mimetype="application/json")
 
 
-@bp.get("/ontologies/<ontology_id>/search")
-def ontology_search(ontology_id: str):
+def _q_arg() -> str:
     query = request.args.get("q", "")
     if len(query) > 200:
         raise RequestError("'q' is longer than 200 characters.", field="q")
+    return query
+
+
+@bp.get("/ontologies/<ontology_id>/search")
+def ontology_search(ontology_id: str):
+    query = _q_arg()
     hits = _explored(ontology_id).index.search(query, limit=_int_arg("limit", 20, 100))
     return jsonify({"query": query, "hits": hits})
 
 
 @bp.get("/ontologies/<ontology_id>/query/subjects")
 def query_subjects(ontology_id: str):
-    subjects = _explored(ontology_id).builder.subjects(q=request.args.get("q", "")[:200], limit=_int_arg("limit", 500, 5000))
+    subjects = _explored(ontology_id).builder.subjects(q=_q_arg(), limit=_int_arg("limit", 500, 5000))
     return jsonify({"subjects": subjects})
 
 

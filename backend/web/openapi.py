@@ -457,8 +457,8 @@ _GRAPH_PATHS = {
         "get": {
             "operationId": "graph",
             "summary": "The compact graph in vis-network's shape: named classes, class expressions as AND/OR/NOT/ONE OF nodes, restrictions as labelled edges, never a blank node.",
-            "parameters": [_ID, {"name": "views", "in": "query", "required": False, "schema": {"type": "string", "pattern": "^(classes|individuals|properties)(,(classes|individuals|properties))*$"},
-                                 "description": "Comma-separated extra views: individuals, properties (classes are always shown)."}],
+            "parameters": [_ID, {"name": "views", "in": "query", "required": False, "schema": {"type": "string", "pattern": "^((classes|individuals|properties)(,(classes|individuals|properties))*)?$"},
+                                 "description": "Comma-separated extra views: individuals, properties (classes are always shown; empty means classes only)."}],
             "responses": {"200": _json("Graph", "Nodes with server-computed positions, edges, the groups for a legend, and stats."), **_ERRORS},
         }
     },
