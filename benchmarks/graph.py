@@ -3,8 +3,9 @@
 The project: detect the syntax, check it is safe, parse (pyoxigraph, py-horned-owl for OWL syntaxes),
 build the compact graph and serialise its vis-network JSON. The baseline: rdflib's default
 in-memory parse, then one walk of the triples into nodes (classes) and edges (subClassOf,
-equivalentClass). Each run is a fresh process, so times include nothing cached and the peak
-memory (max RSS) is that run's own.
+equivalentClass). Each measurement is a fresh process that first reads the small mixing ontology
+the same way (start-up costs are not counted), then loads the file --repeat times (3) and reports
+the median run; the peak memory (max RSS) is that process's own. The 535k-triple case runs once.
 
     python benchmarks/graph.py                 # everything (the 500k-triple baseline takes about a minute)
     python benchmarks/graph.py --quick         # without the 500k-triple ontology
@@ -38,6 +39,8 @@ def run_project(path: Path) -> dict:
     from backend.ontologies.query_builder import QueryBuilder
     from backend.ontologies.search import ClassIndex
 
+    warm = (ROOT / "ontology" / "mixing.owl").read_bytes()  # a running server has read a file before
+    build_graph(load_bytes(warm, filename="mixing.owl").triples)
     data = path.read_bytes()
     t0 = time.perf_counter()
     loaded = load_bytes(data, filename=path.name)
@@ -54,6 +57,7 @@ def run_baseline(path: Path) -> dict:
     from rdflib.namespace import OWL, RDF, RDFS
 
     fmt = "xml" if path.suffix in (".owl", ".rdf", ".xml") else rdflib.util.guess_format(str(path))
+    rdflib.Graph().parse(ROOT / "ontology" / "mixing.owl", format="xml")  # warm, as for the project
     t0 = time.perf_counter()
     g = rdflib.Graph()
     try:
@@ -76,14 +80,20 @@ def run_baseline(path: Path) -> dict:
             "edges": len(edges), "json_bytes": len(body)}
 
 
-def one(kind: str, path: str) -> None:
-    result = run_project(Path(path)) if kind == "project" else run_baseline(Path(path))
+def one(kind: str, path: str, repeat: int) -> None:
+    run = run_project if kind == "project" else run_baseline
+    results = [run(Path(path)) for _ in range(repeat)]
+    if any("error" in r for r in results):
+        result = results[0]
+    else:
+        result = sorted(results, key=lambda r: r["seconds"])[len(results) // 2]  # the median run
+        result["runs_s"] = [round(r["seconds"], 4) for r in results]
     result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(result))
 
 
-def measure(kind: str, path: Path, timeout: int = 900) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--one", kind, str(path)], capture_output=True, text=True, timeout=timeout)
+def measure(kind: str, path: Path, repeat: int, timeout: int = 1800) -> dict:
+    done = subprocess.run([sys.executable, __file__, "--one", kind, str(path), str(repeat)], capture_output=True, text=True, timeout=timeout)
     if done.returncode != 0:
         return {"error": done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit {done.returncode}"}
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -101,10 +111,11 @@ def functional_as_rdfxml(path: Path, folder: Path) -> Path:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="leave out the 500k-triple ontology")
-    parser.add_argument("--one", nargs=2, metavar=("KIND", "PATH"), help=argparse.SUPPRESS)
+    parser.add_argument("--repeat", type=int, default=3, help="runs per measurement, the median reported (default 3)")
+    parser.add_argument("--one", nargs=3, metavar=("KIND", "PATH", "REPEAT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.one:
-        one(*args.one)
+        one(args.one[0], args.one[1], int(args.one[2]))
         return 0
 
     from backend.ontologies.synthetic import generate
@@ -135,8 +146,9 @@ def main(argv=None) -> int:
     print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}  nodes/edges (project)")
     results = {}
     for name, path, baseline_path in cases:
-        project = measure("project", path)
-        baseline = measure("baseline", baseline_path or path)
+        repeat = 1 if name.startswith("synthetic 50k") else args.repeat  # the big one: once each
+        project = measure("project", path, repeat)
+        baseline = measure("baseline", baseline_path or path, repeat)
         results[name] = (project, baseline)
         if "error" in project:
             print(f"{name:38} project failed: {project['error']}")
