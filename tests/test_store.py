@@ -108,6 +108,23 @@ def test_a_leftover_temporary_folder_is_never_listed(store):
     assert [r.id for r in OntologyStore(store.root).list()] == ["mixing", record.id]
 
 
+@pytest.mark.parametrize("damage", ["no meta.json", "half a meta.json", "no data.nt"])
+def test_an_incomplete_folder_is_not_found_by_any_reader(store, damage):
+    record = store.add(TURTLE, filename="one.ttl")
+    folder = store.root / record.id
+    if damage == "no meta.json":
+        (folder / "meta.json").unlink()
+    elif damage == "half a meta.json":
+        (folder / "meta.json").write_text((folder / "meta.json").read_text()[:30])
+    else:
+        (folder / "data.nt").unlink()
+    fresh = OntologyStore(store.root, bundled=DEFAULT_ONTOLOGY)  # no cache of the whole one
+    for read in (fresh.get, fresh.triples, fresh.ntriples_path, fresh.source_path):
+        with pytest.raises(OntologyNotFoundError):
+            read(record.id)
+    assert [r.id for r in fresh.list()] == [r.id for r in fresh.list([record.id])] == ["mixing"]
+
+
 def test_old_leftovers_are_cleared_at_start_and_recent_ones_kept(store):
     old, recent = store.root / ".tmp-old", store.root / ".tmp-recent"
     old.mkdir()

@@ -108,11 +108,17 @@ class OntologyStore:
         """The record of one ontology; OntologyNotFoundError for an unknown or malformed id."""
         if id == BUNDLED_ID:
             return self._bundled()
+        folder = self._folder(id)
         try:
-            meta = json.loads((self._folder(id) / "meta.json").read_text(encoding="utf-8"))
+            meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
+            if not (folder / "data.nt").is_file():
+                raise FileNotFoundError(folder / "data.nt")
+            return Record._from_meta(meta)
         except FileNotFoundError:
             raise _not_found(id) from None
-        return Record._from_meta(meta)
+        except (ValueError, KeyError, TypeError):
+            # written atomically, so a meta.json that does not read was damaged from outside: not ours to serve
+            raise _not_found(id) from None
 
     def list(self, ids: Iterable[str] | None = None) -> list[Record]:
         """The bundled ontology first, then the uploads (all, or those of ids that exist), oldest first."""
@@ -153,15 +159,14 @@ class OntologyStore:
         if id == BUNDLED_ID:
             self._bundled()
             return self.root / BUNDLED_ID / "data.nt"
-        path = self._folder(id) / "data.nt"
-        if not path.is_file():
-            raise _not_found(id)
-        return path
+        self.get(id)  # only a complete upload, with a meta.json that reads, is served
+        return self._folder(id) / "data.nt"
 
     def source_path(self, id: str) -> Path:
         """The file as it was uploaded (for the bundled ontology, the project's own file)."""
         if id == BUNDLED_ID:
             return self.bundled
+        self.get(id)
         path = self._folder(id) / "source"
         if not path.is_file():
             raise _not_found(id)
