@@ -26,7 +26,7 @@ from werkzeug.test import EnvironBuilder, run_wsgi_app
 
 from app import create_app
 from backend.knowledge import DEFAULT_ONTOLOGY
-from backend.ontologies.loading import FORMATS, load_bytes
+from backend.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
 from chromium import serve
 from conftest import shared_path
 
@@ -330,6 +330,38 @@ def test_remote_contexts_stylesheets_and_bases_are_never_fetched(hostile, server
             seen.append(hostile.get(f"/api/ontologies/{response.get_json()['id']}/graph").get_data(as_text=True))
     _assert_untouched(watch, secret, *seen)
     assert server.connections == []
+
+
+# ---- nesting
+
+
+def _nested(depth: int) -> dict[str, bytes]:
+    """A restriction whose filler is a restriction, depth times, in syntaxes with brackets and without."""
+    owl, rdfs = "http://www.w3.org/2002/07/owl#", "http://www.w3.org/2000/01/rdf-schema#"
+    flat = [f"<http://x.org/A> <{rdfs}subClassOf> _:b0 .", f"<http://x.org/A> a <{owl}Class> ."]
+    for i in range(depth):
+        flat += [f"_:b{i} a <{owl}Restriction> .", f"_:b{i} <{owl}onProperty> <http://x.org/p> .",
+                 f"_:b{i} <{owl}someValuesFrom> {f'_:b{i + 1}' if i < depth - 1 else '<http://x.org/A>'} ."]
+    return {
+        "ntriples": "\n".join(flat).encode(),
+        "turtle": (f"@prefix owl: <{owl}> .\n<http://x.org/A> a owl:Class ; <{rdfs}subClassOf> "
+                   + "[ a owl:Restriction ; owl:onProperty <http://x.org/p> ; owl:someValuesFrom " * depth
+                   + "<http://x.org/A>" + " ]" * depth + " .\n").encode(),
+        "ofn": ("Prefix(:=<http://x.org/>)\nOntology(<http://x.org/o>\nSubClassOf(:A " + "ObjectSomeValuesFrom(:p " * depth
+                + ":A" + ")" * depth + ")\n)\n").encode(),
+        "jsonld": ('{"@id": "http://x.org/A", "http://x.org/p": ' + '{"http://x.org/p": ' * depth + "1" + "}" * depth + "}").encode(),
+    }
+
+
+@pytest.mark.parametrize("fmt", ["ntriples", "turtle", "ofn", "jsonld"])
+def test_nesting_past_the_limit_is_refused_in_every_syntax_and_within_it_is_served(hostile, fmt):
+    error = refused(hostile, _nested(5000)[fmt], f"deep.{EXTENSION[fmt]}", 422, "unsafe_input")
+    assert error["reason"] == "nesting" and error["limit_depth"] == MAX_NESTING
+    response = upload(hostile, _nested(MAX_NESTING // 2 - 2)[fmt], f"deep.{EXTENSION[fmt]}")
+    assert response.status_code == 201, response.get_json()
+    oid = response.get_json()["id"]
+    for url in (f"/api/ontologies/{oid}/graph", f"/api/ontologies/{oid}/search?q=A", f"/api/ontologies/{oid}/query/subjects"):
+        assert hostile.get(url).status_code == 200, url
 
 
 # ---- broken and odd files

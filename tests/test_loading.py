@@ -530,3 +530,31 @@ def test_a_broken_manchester_general_axioms_block_is_refused_not_dropped(block, 
     error = caught.value
     assert error.fields["format"] == "omn" and error.fields["line"] == line
     assert "General axioms" in error.message and f"line {line}" in error.message
+
+
+def _chain(depth: int, *, cycle: bool = False) -> bytes:
+    """N-Triples of a restriction whose filler is a restriction, depth times: nesting without brackets."""
+    owl = "http://www.w3.org/2002/07/owl#"
+    lines = ["<http://x.org/A> <http://www.w3.org/2000/01/rdf-schema#subClassOf> _:b0 ."]
+    for i in range(depth + 1):
+        filler = "_:b0" if cycle and i == depth else f"_:b{i + 1}" if i < depth else "<http://x.org/A>"
+        lines += [f"_:b{i} <{owl}onProperty> <http://x.org/p> .", f"_:b{i} <{owl}someValuesFrom> {filler} ."]
+    return "\n".join(lines).encode()
+
+
+def test_blank_node_nesting_without_brackets_is_refused_past_the_limit():
+    assert load_bytes(_chain(MAX_NESTING)).format == "ntriples"
+    assert load_bytes(_chain(5, cycle=True)).triples  # a cycle of blank nodes ends the walk
+    start = time.perf_counter()
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(_chain(20_000))
+    assert time.perf_counter() - start < 2
+    assert caught.value.fields["reason"] == "nesting" and caught.value.fields["limit_depth"] == MAX_NESTING
+    assert "20000 levels" in caught.value.message
+
+
+def test_a_long_list_is_one_level_however_long():
+    rdf = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+    cells = "\n".join(f"_:l{i} <{rdf}first> <http://x.org/C{i}> .\n_:l{i} <{rdf}rest> _:l{i + 1} ." for i in range(5000))
+    data = f"<http://x.org/U> <http://www.w3.org/2002/07/owl#unionOf> _:l0 .\n{cells}\n_:l5000 <{rdf}rest> <{rdf}nil> .\n"
+    assert len(load_bytes(data.encode()).triples) == 10_002

@@ -5,6 +5,7 @@ from __future__ import annotations
 import collections
 import io
 import json
+import os
 import time
 
 import pytest
@@ -28,8 +29,8 @@ from backend.web.openapi import openapi_document
 
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance,
           response_headers_conformance, negative_data_rejection, unsupported_method]
-# Enough for thousands of requests over all operations in about a minute.
-EXAMPLES = 200
+# Enough for thousands of requests over all operations in well under a minute; raise it for a deeper run.
+EXAMPLES = int(os.environ.get("MIXING_FUZZ_EXAMPLES", "200"))
 SMALL = {
     "small.ttl": b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n@prefix : <http://x.org/o#> .\n"
                  b"<http://x.org/o> a owl:Ontology . :A a owl:Class . :B a owl:Class ; <http://www.w3.org/2000/01/rdf-schema#subClassOf> :A .\n",

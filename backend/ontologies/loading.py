@@ -147,6 +147,14 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
             )
         # Only a file that names rdf:langString can hold one without a language; most never do.
+        depth = _blank_depth(triples)
+        if depth > MAX_NESTING:
+            # flat syntaxes (N-Triples, Turtle's _:b labels) nest without brackets; the graph recurses
+            raise UnsafeInputError(
+                f"The {FORMATS[fmt]} file nests class expressions or other blank nodes {depth} levels deep, more "
+                f"than {MAX_NESTING}; such nesting is refused, as reading the expressions would recurse that deep.",
+                format=fmt, reason="nesting", limit_depth=MAX_NESTING,
+            )
         return _loaded(fmt, triples, prefixes, lang_strings=fmt in _HORNED or b"langString" in data)
     first = errors[0]
     message = first.message
@@ -729,6 +737,39 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     if found:
         detail += ", in: " + found.group(1).replace('\\"', '"').strip()[:120]
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
+
+
+_RDF_REST = ox.NamedNode(_RDF_NS + "rest")
+
+
+def _blank_depth(triples: list[ox.Triple]) -> int:
+    """The longest chain of blank nodes, a level per link but rdf:rest (a list's members share its level)."""
+    children: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]] = {}
+    for t in triples:
+        if type(t.subject) is ox.BlankNode and type(t.object) is ox.BlankNode:
+            children.setdefault(t.subject, []).append((t.object, int(t.predicate != _RDF_REST)))
+    done: dict[ox.BlankNode, int] = {}
+    for root in children:
+        if root in done:
+            continue
+        best = {root: 0}
+        stack = [(root, iter(children[root]), 0)]  # without recursion: the chains may be as long as the file
+        while stack:
+            node, todo, step = stack[-1]
+            for child, link in todo:
+                if child in done:
+                    best[node] = max(best[node], done[child] + link)
+                elif child not in best:  # a child still on the stack closes a cycle, which adds nothing
+                    best[child] = 0
+                    stack.append((child, iter(children.get(child, ())), link))
+                    break
+            else:
+                stack.pop()
+                done[node] = best.pop(node)
+                if stack:
+                    parent = stack[-1][0]
+                    best[parent] = max(best[parent], done[node] + step)
+    return max(done.values(), default=0)
 
 
 _LANG_STRING = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#langString")
