@@ -32,6 +32,7 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.config.from_mapping(
         ONTOLOGY=str(DEFAULT_ONTOLOGY),
         MAX_UPLOAD_BYTES=100 * 1024 * 1024,
+        MAX_JSON_BYTES=1024 * 1024,
         SESSION_COOKIE_SAMESITE="Lax",
         JSON_SORT_KEYS=False,
         SPARQL_TIMEOUT_S=10.0,

@@ -561,6 +561,43 @@ def test_a_broken_multipart_envelope_is_400_naming_the_field(hostile, body, cont
     assert response.get_json()["error"]["code"] == "invalid_request" and response.get_json()["error"]["field"] == "file"
 
 
+# ---- JSON bodies
+
+
+JSON_ENDPOINTS = ["/api/infer", "/api/ontologies/mixing/sparql", "/api/ontologies/mixing/query", "/api/simulations"]
+
+
+def _documented(openapi, url: str, status: int) -> bool:
+    path = {"/api/ontologies/mixing/sparql": "/api/ontologies/{id}/sparql", "/api/ontologies/mixing/query": "/api/ontologies/{id}/query"}
+    return str(status) in openapi["paths"][path.get(url, url)]["post"]["responses"]
+
+
+@pytest.mark.parametrize("url", JSON_ENDPOINTS)
+@pytest.mark.parametrize("kind, body, status, code", [
+    ("deep arrays", "[" * 200_000 + "]" * 200_000, 400, "invalid_json"),
+    ("deep objects", '{"a":' * 100_000 + "1" + "}" * 100_000, 400, "invalid_json"),
+    ("over the JSON limit", '{"task": "' + "x" * (2 * 1024 * 1024) + '"}', 413, "too_large"),
+    ("not UTF-8", b'{"task": "caf\xe9"}', 400, "invalid_json"),
+])
+def test_hostile_json_bodies_are_a_fast_documented_4xx(hostile, openapi, url, kind, body, status, code):
+    started = time.monotonic()
+    response = hostile.post(url, data=body, content_type="application/json")
+    assert time.monotonic() - started < FAST_S
+    assert response.status_code == status and response.get_json()["error"]["code"] == code, response.get_json()
+    assert _documented(openapi, url, status)
+
+
+@pytest.mark.parametrize("url", JSON_ENDPOINTS)
+def test_an_endless_json_body_is_413_after_reading_only_the_json_limit(hostile, url):
+    body = Endless()
+    environ = EnvironBuilder(method="POST", path=url, input_stream=body, content_type="application/json").get_environ()
+    del environ["CONTENT_LENGTH"]
+    environ["wsgi.input_terminated"] = True
+    chunks, status, _ = run_wsgi_app(hostile.application, environ, buffered=True)
+    assert status.startswith("413") and json.loads(b"".join(chunks))["error"]["limit_bytes"] == 1024 * 1024
+    assert body.read <= 1024 * 1024 + 64 * 1024
+
+
 # ---- names
 
 

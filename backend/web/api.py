@@ -22,8 +22,23 @@ def _engine():
     return current_app.extensions["mixing_engine"]
 
 
+def _size(limit: int) -> str:
+    return f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
+
+
+def _body_too_large(limit: int) -> UploadTooLargeError:
+    return UploadTooLargeError(f"The request body is larger than the limit of {_size(limit)} for JSON requests.",
+                               limit_bytes=limit)
+
+
 def _json_body():
-    raw = request.get_data(cache=True)
+    # every JSON request here is small; 100 MB of JSON would become gigabytes of Python objects
+    limit = current_app.config["MAX_JSON_BYTES"]
+    if (request.content_length or 0) > limit:
+        raise _body_too_large(limit)
+    raw = request.stream.read(limit + 1)
+    if len(raw) > limit:
+        raise _body_too_large(limit)
     if not raw.strip():
         raise RequestError("The request body is empty; send a JSON object.")
     try:
@@ -103,10 +118,6 @@ def _store():
 def _own_ids() -> list[str]:
     ids = session.get(_OWN)
     return [i for i in ids if isinstance(i, str)] if isinstance(ids, list) else []
-
-
-def _size(limit: int) -> str:
-    return f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
 
 
 def _too_large(*, parsing: bool = False) -> UploadTooLargeError:

@@ -151,6 +151,7 @@ _DOCUMENT = {
                         "content": {"application/json": {"schema": {"$ref": "#/components/schemas/InferResponse"}}},
                     },
                     "400": {"$ref": "#/components/responses/Error"},
+                    "413": {"$ref": "#/components/responses/Error"},
                     "415": {"$ref": "#/components/responses/Error"},
                     "422": {"$ref": "#/components/responses/Error"},
                     "503": {"$ref": "#/components/responses/Error"},
@@ -503,7 +504,8 @@ _GRAPH_PATHS = {
             "summary": "Chosen triples into views: one for the class hierarchy, one per class expression, each with its subgraph and a SPARQL ASK query that is true on the ontology.",
             "parameters": [_ID],
             "requestBody": {"required": True, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/QueryRequest"}}}},
-            "responses": {"200": _json("QueryViews", "The views."), **_ERRORS, "415": {"$ref": "#/components/responses/Error"}},
+            "responses": {"200": _json("QueryViews", "The views."), **_ERRORS, "413": {"$ref": "#/components/responses/Error"},
+                          "415": {"$ref": "#/components/responses/Error"}},
         }
     },
 }
@@ -632,6 +634,7 @@ _SIM_PATHS = {
                     "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SimulationCreated"}}},
                 },
                 "400": {"$ref": "#/components/responses/Error"},
+                "413": {"$ref": "#/components/responses/Error"},
                 "415": {"$ref": "#/components/responses/Error"},
                 "422": {"$ref": "#/components/responses/Error"},
                 "429": {"$ref": "#/components/responses/Error"},
