@@ -215,7 +215,7 @@ BOMBS = {
 def test_entity_bombs_are_refused_fast_in_bounded_memory(hostile, kind):
     data, reason = BOMBS[kind]
     assert len(data) < 100_000
-    error = refused(hostile, data, "bomb.owl", 422, "unsafe_input", python_mb=16)
+    error = refused(hostile, data, "bomb.owl", 422, "unsafe_input", python_mb=4)
     assert error["reason"] == reason and "entit" in error["message"]
     assert hostile.get("/api/ontologies").get_json()["ontologies"][1:] == []
 
