@@ -106,7 +106,17 @@ def _mixed(strategy, *alternatives):
     return strategy.flatmap(pick)
 
 
-@schema.hook
+def _aimed(build):
+    """A generation hook that mixes REAL values in once the fixture has found them; it also runs at collection."""
+    def hook(context, strategy):
+        # chosen at each draw, not when the hook runs, so that strategies made at collection aim too
+        return st.just(None).flatmap(lambda _: build(context, strategy) if REAL else strategy)
+
+    hook.__name__ = build.__name__
+    return schema.hook(hook)
+
+
+@_aimed
 def before_generate_path_parameters(context, strategy):
     method, path = _operation(context)
     if path.startswith("/api/simulations/{id}"):
@@ -117,7 +127,7 @@ def before_generate_path_parameters(context, strategy):
     return _mixed(strategy, *(lambda p, i=i: {**p, "id": i} for i in ids))
 
 
-@schema.hook
+@_aimed
 def before_generate_query(context, strategy):
     _, path = _operation(context)
     real = {
@@ -127,7 +137,7 @@ def before_generate_query(context, strategy):
     return strategy if real is None else _mixed(strategy, lambda q: {**q, **real})
 
 
-@schema.hook
+@_aimed
 def before_generate_body(context, strategy):
     method, path = _operation(context)
     if (method, path) in (("POST", "/api/infer"), ("POST", "/api/simulations")):

@@ -281,6 +281,10 @@ _DOCUMENT = {
                 "type": "object",
                 "required": ["task", "ingredients"],
                 "additionalProperties": False,
+                "examples": [
+                    {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"},
+                    {"task": "beat", "ingredients": ["eggs"], "tool": "fork", "container": "small bowl", "reasoner": "hermit"},
+                ],
                 "properties": {
                     "task": {**_NAME, "description": "A task or verb: stir, Stirred, mixing task, combine."},
                     "ingredients": {"type": "array", "items": _NAME, "minItems": 1, "maxItems": 50},
