@@ -146,7 +146,6 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
             raise OntologyParseError(
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
             )
-        # Only a file that names rdf:langString can hold one without a language; most never do.
         depth = _blank_depth(triples)
         if depth > MAX_NESTING:
             # flat syntaxes (N-Triples, Turtle's _:b labels) nest without brackets; the graph recurses
@@ -155,6 +154,7 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
                 f"than {MAX_NESTING}; such nesting is refused, as reading the expressions would recurse that deep.",
                 format=fmt, reason="nesting", limit_depth=MAX_NESTING,
             )
+        # Only a file that names rdf:langString can hold one without a language; most never do.
         return _loaded(fmt, triples, prefixes, lang_strings=fmt in _HORNED or b"langString" in data)
     first = errors[0]
     message = first.message
