@@ -29,11 +29,10 @@ from backend.knowledge import DEFAULT_ONTOLOGY
 from backend.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
 from chromium import serve
 from conftest import shared_path
+from syntaxes import in_every_syntax
 
 FAST_S = 2.0
 RDF_ROOT = '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#">'
-PREFIXES = {"owl": "http://www.w3.org/2002/07/owl#", "rdfs": "http://www.w3.org/2000/01/rdf-schema#",
-            "mix": "http://www.ease-crc.org/ont/mixing#"}
 SECRET = "TOP-SECRET-6f1c"
 
 
@@ -398,19 +397,7 @@ def test_binary_garbage_is_415_under_any_name(hostile, kind, name):
 def every_syntax():
     """A real ontology in every syntax: mixing through pyoxigraph and py-horned-owl, FoodOn's import file as OBO."""
     data = DEFAULT_ONTOLOGY.read_bytes()
-    triples = load_bytes(data, filename="mixing.owl").triples
-    out = {
-        "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
-        "turtle": ox.serialize(triples, format=ox.RdfFormat.TURTLE, prefixes=PREFIXES),
-        "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
-        "n3": ox.serialize(triples, format=ox.RdfFormat.N3, prefixes=PREFIXES),
-        "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
-        "trig": ox.serialize([ox.Quad(t.subject, t.predicate, t.object, ox.NamedNode("http://x.org/g")) for t in triples],
-                             format=ox.RdfFormat.TRIG, prefixes=PREFIXES),
-    }
-    ontology = pyhornedowl.open_ontology_from_string(data.decode(), "rdf")
-    for fmt, name in (("owlxml", "owx"), ("ofn", "ofn"), ("omn", "omn")):
-        out[fmt] = ontology.save_to_string(name).encode()
+    out = in_every_syntax(data, load_bytes(data, filename="mixing.owl").triples)
     general = pyhornedowl.open_ontology_from_string(shared_path("ontologies", "general_import.owl").read_text(), "ofn")
     # py-horned-owl writes an idspace line with an empty prefix that its own OBO reader refuses
     out["obo"] = re.sub(r"^idspace:  .*\n", "", general.save_to_string("obo"), flags=re.M).encode()

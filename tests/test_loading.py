@@ -16,13 +16,12 @@ from hypothesis import strategies as st
 from backend.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
 from backend.knowledge import DEFAULT_ONTOLOGY
 from backend.ontologies.loading import FORMATS, MAX_NESTING, Loaded, detect_format, load_bytes
+from syntaxes import PREFIXES, in_every_syntax
 from conftest import shared_path
 
 OWL_CLASS = ox.NamedNode("http://www.w3.org/2002/07/owl#Class")
 RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")
 RDF_HEAD = '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">'
-PREFIXES = {"owl": "http://www.w3.org/2002/07/owl#", "rdfs": "http://www.w3.org/2000/01/rdf-schema#",
-            "mix": "http://www.ease-crc.org/ont/mixing#"}
 
 
 def named_classes(triples) -> set[str]:
@@ -53,20 +52,7 @@ def mixing():
 def syntaxes(mixing):
     """The mixing ontology written in every syntax pyoxigraph and py-horned-owl can write."""
     data, loaded = mixing
-    triples = loaded.triples
-    out = {
-        "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
-        "turtle": ox.serialize(triples, format=ox.RdfFormat.TURTLE, prefixes=PREFIXES),
-        "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
-        "n3": ox.serialize(triples, format=ox.RdfFormat.N3, prefixes=PREFIXES),
-        "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
-        "trig": ox.serialize([ox.Quad(t.subject, t.predicate, t.object, ox.NamedNode("http://x.org/g")) for t in triples],
-                             format=ox.RdfFormat.TRIG, prefixes=PREFIXES),
-    }
-    ontology = pyhornedowl.open_ontology_from_string(data.decode(), "rdf")
-    for fmt, name in (("owlxml", "owx"), ("ofn", "ofn"), ("omn", "omn")):
-        out[fmt] = ontology.save_to_string(name).encode()
-    return out
+    return in_every_syntax(data, loaded.triples)
 
 
 EXTENSION = {"rdfxml": "rdf", "turtle": "ttl", "ntriples": "nt", "n3": "n3", "jsonld": "jsonld", "trig": "trig",
