@@ -11,7 +11,7 @@ import shutil
 
 import pytest
 from rdflib import Graph, URIRef
-from rdflib.namespace import OWL, RDF, RDFS
+from rdflib.namespace import OWL, RDF
 
 import spec
 from backend.knowledge import DEFAULT_ONTOLOGY

@@ -6,7 +6,6 @@ import collections
 import io
 import json
 import os
-import time
 
 import pytest
 import schemathesis

@@ -152,7 +152,7 @@ class Engine:
         return match.term, match.term.dimensions, "knowledge base"
 
     def signature(self, ingredients: list[Match]) -> frozenset[str]:
-        kb = self.kb
+        """The set of ingredient type IRIs among the resolved ingredients."""
         return frozenset(str(MIX[m.term.type]) for m in ingredients if m.term.type)
 
     def _motions_fast(self, rule) -> list[tuple[str, dict[str, float]]]:
