@@ -124,14 +124,36 @@ def _format(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _plan_options(*, objects_required: bool):
+    """The options naming a task, its ingredients, the tool and the container, shared by infer and simulate."""
+    options = [
+        click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold."),
+        click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more."),
+        click.option("--tool", required=objects_required, default=None, help="The tool, e.g. whisk."),
+        click.option("--container", required=objects_required, default=None, help="The container, e.g. pot."),
+        click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres."),
+        click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres."),
+    ]
+
+    def apply(command):
+        for option in reversed(options):
+            command = option(command)
+        return command
+
+    return apply
+
+
+def _request(task, ingredients, tool, container, tool_dimensions, container_dimensions, **extra) -> InferenceRequest:
+    return InferenceRequest.of(
+        task=task, ingredients=list(ingredients), tool=tool, container=container,
+        tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
+        container_dimensions=list(container_dimensions) if container_dimensions else None, **extra,
+    )
+
+
 @click.command("infer")
 @with_appcontext
-@click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold.")
-@click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more.")
-@click.option("--tool", default=None, help="The tool, e.g. whisk.")
-@click.option("--container", default=None, help="The container, e.g. pot.")
-@click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres.")
-@click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres.")
+@_plan_options(objects_required=False)
 @click.option("--reasoner", type=click.Choice(["fast", "hermit"]), default="fast", show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="Print the API's JSON instead of text.")
 def infer_command(task, ingredients, tool, container, tool_dimensions, container_dimensions, reasoner, as_json):
@@ -140,13 +162,8 @@ def infer_command(task, ingredients, tool, container, tool_dimensions, container
 
     engine = current_app.extensions["mixing_engine"]
     try:
-        request = InferenceRequest.of(
-            task=task, ingredients=list(ingredients), tool=tool, container=container,
-            tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
-            container_dimensions=list(container_dimensions) if container_dimensions else None,
-            reasoner=reasoner,
-        )
-        result = engine.infer(request)
+        result = engine.infer(_request(task, ingredients, tool, container, tool_dimensions, container_dimensions,
+                                       reasoner=reasoner))
     except MixingError as exc:
         if as_json:
             click.echo(json.dumps(exc.to_dict(), indent=2, ensure_ascii=False))
@@ -176,12 +193,7 @@ def _stdout_to_stderr():
 
 @click.command("simulate")
 @with_appcontext
-@click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold.")
-@click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more.")
-@click.option("--tool", required=True, help="The tool, e.g. whisk.")
-@click.option("--container", required=True, help="The container, e.g. pot.")
-@click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres.")
-@click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres.")
+@_plan_options(objects_required=True)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="simulation", show_default=True,
               help="Folder for result.json, snapshot.png, trajectory.svg and the CSVs.")
 @click.option("--force", is_flag=True, help="Run a motion the tool does not fit, to see the contacts.")
@@ -198,11 +210,7 @@ def simulate_command(task, ingredients, tool, container, tool_dimensions, contai
     engine = current_app.extensions["mixing_engine"]
     try:
         settings = Settings.from_json({"force": force, "density": density, "repetitions": repetitions})
-        inference = engine.infer(InferenceRequest.of(
-            task=task, ingredients=list(ingredients), tool=tool, container=container,
-            tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
-            container_dimensions=list(container_dimensions) if container_dimensions else None,
-        ))
+        inference = engine.infer(_request(task, ingredients, tool, container, tool_dimensions, container_dimensions))
         with _stdout_to_stderr():
             from sim.plan import simulate
 
