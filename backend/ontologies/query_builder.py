@@ -168,6 +168,8 @@ class QueryBuilder:
         for root in roots.values():
             source = self.graph.nodes[root.source].label
             target = self.graph.nodes[root.target]
-            title = f"{source} {predicate_of(root)} {target.label}"
+            predicate = predicate_of(root)
+            # A value restriction's label already ends with the value ("d value 0.12").
+            title = f"{source} {predicate}" if predicate.endswith(f" {target.label}") else f"{source} {predicate} {target.label}"
             views.append(self._view("expression", title, self._subtree(root)))
         return views

@@ -112,7 +112,8 @@ export class QueryBuilderPanel {
     this.triples.push(triple);
     this.chosen.append(h('span', { class: 'chip' }, `${subjectLabel} · ${triple.predicate} · ${object.label}`));
     await this.refreshViews();
-    this.setSubject(object.id, object.label); // chain from the object
+    // Chain from the object when it has edges of its own: a class or a class expression, not a value.
+    if (object.kind === 'class' || object.kind === 'expression') this.setSubject(object.id, object.label);
   }
 
   async refreshViews() {
