@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from backend.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
 from backend.knowledge import DEFAULT_ONTOLOGY
-from backend.ontologies.loading import FORMATS, MAX_NESTING, Loaded, detect_format, load_bytes
+from backend.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
 from syntaxes import PREFIXES, in_every_syntax
 from conftest import shared_path
 
@@ -372,7 +372,9 @@ def test_deep_nesting_is_refused_fast_instead_of_crashing(fmt):
         load_bytes(DEEP[fmt].encode())
     assert time.perf_counter() - start < 0.5
     assert caught.value.fields["reason"] == "nesting" and caught.value.fields["format"] == fmt
-    assert str(MAX_NESTING) in caught.value.message
+    # RDF/XML is held to libxml2's depth (pyoxigraph only slows down); the rest to MAX_NESTING.
+    limit = MAX_XML_DEPTH if fmt == "rdfxml" else MAX_NESTING
+    assert caught.value.fields["limit_depth"] == limit and str(limit) in caught.value.message
 
 
 def test_nesting_within_the_limit_loads():

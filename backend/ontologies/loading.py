@@ -21,6 +21,7 @@ from types import MappingProxyType
 import numpy as np
 import pyhornedowl
 import pyoxigraph as ox
+from lxml import etree
 
 from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
 
@@ -42,6 +43,7 @@ FORMATS = MappingProxyType({
 # Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
 # RDF/XML and JSON-LD parsers slow down with the square of the depth; real ontologies stay far below.
 MAX_NESTING = 64
+MAX_XML_DEPTH = 256  # libxml2's own limit without XML_PARSE_HUGE; RDF/XML is held to it
 MAX_ENTITY_BYTES = 64 * 1024
 MAX_ENTITIES_BYTES = 1024 * 1024
 MAX_ENTITY_NESTING = 16
@@ -512,7 +514,43 @@ class _Refused(Exception):
 
 
 def _check_xml(data: bytes, fmt: str) -> None:
-    """Well-formedness with a line number, and nesting within MAX_NESTING, before any RDF parser runs."""
+    """Well-formedness with a line number, and bounded nesting, before any parser runs."""
+    if fmt == "rdfxml":
+        _check_xml_fast(data, fmt)
+    # OWL/XML goes to py-horned-owl, whose stack the exact check in _parse_owl protects.
+
+
+class _NoEvents:
+    """An lxml parser target without callbacks: libxml2 checks the document at C speed."""
+
+    def close(self) -> None:
+        return None
+
+
+def _check_xml_fast(data: bytes, fmt: str) -> None:
+    """Well-formedness and nesting within libxml2's MAX_XML_DEPTH, without a Python call per element.
+
+    pyoxigraph only slows down with depth (it does not crash), so its files need not be held to
+    MAX_NESTING; three times faster than expat with callbacks on large files.
+    """
+    parser = etree.XMLParser(target=_NoEvents(), encoding="utf-8", resolve_entities=False, no_network=True,
+                             load_dtd=False, huge_tree=False)
+    try:
+        etree.fromstring(data, parser)
+    except etree.XMLSyntaxError as exc:
+        line, column = exc.position if exc.position else (None, None)
+        message = re.sub(r",? line \d+, column \d+.*$", "", str(exc.msg or exc)).strip().rstrip(".")
+        if "Excessive depth" in message:
+            raise _too_deep(fmt, line, limit=MAX_XML_DEPTH) from None
+        where = f" at line {line}, column {column}" if line else ""
+        fields = {"line": line, "column": column} if line else {}
+        raise OntologyParseError(
+            f"The {FORMATS[fmt]} file is not well-formed XML: {message}{where}.", format=fmt, tried=[fmt], **fields
+        ) from None
+
+
+def _check_xml_exact(data: bytes, fmt: str) -> None:
+    """Well-formedness with a line number, and nesting within MAX_NESTING exactly (expat, a call per element)."""
     parser = xml.parsers.expat.ParserCreate("UTF-8")  # the bytes are UTF-8, whatever the declaration says
     depth = 0
 
@@ -550,13 +588,13 @@ def _check_xml(data: bytes, fmt: str) -> None:
         ) from None
 
 
-def _too_deep(fmt: str, line: int | None = None) -> UnsafeInputError:
+def _too_deep(fmt: str, line: int | None = None, *, limit: int = MAX_NESTING) -> UnsafeInputError:
     where = f" (line {line})" if line else ""
     fields = {"line": line} if line else {}
     return UnsafeInputError(
-        f"The {FORMATS[fmt]} file nests deeper than {MAX_NESTING} levels{where}; such nesting is refused, "
+        f"The {FORMATS[fmt]} file nests deeper than {limit} levels{where}; such nesting is refused, "
         "as it can crash or stall the parsers.",
-        format=fmt, reason="nesting", limit_depth=MAX_NESTING, **fields,
+        format=fmt, reason="nesting", limit_depth=limit, **fields,
     )
 
 
@@ -651,7 +689,9 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
     elif fmt == "omn":
         depth = _manchester_depth(data)
     else:
-        depth = 0  # OWL/XML was measured by expat already; OBO stanzas do not nest
+        if fmt == "owlxml":
+            _check_xml_exact(data, fmt)
+        depth = 0  # measured exactly just now for OWL/XML; OBO stanzas do not nest
     if depth > MAX_NESTING:
         raise _too_deep(fmt)
     text = data.decode("utf-8")
