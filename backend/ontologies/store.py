@@ -21,7 +21,8 @@ import threading
 import time
 import unicodedata
 from collections import OrderedDict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
+from typing import BinaryIO
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -326,12 +327,15 @@ def _json_bytes(value) -> bytes:
     return json.dumps(value, ensure_ascii=False, indent=1).encode("utf-8")
 
 
-def _write_atomic(path: Path, content: bytes) -> None:
-    """Write a file so that readers see the old content or the whole new one, never a part."""
+def _write_atomic(path: Path, content: bytes | Callable[[BinaryIO], None]) -> None:
+    """Write a file (bytes, or a function writing to it) so that readers see the old content or the whole new one."""
     fd, tmp = tempfile.mkstemp(prefix=_TMP, dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
-            f.write(content)
+            if callable(content):
+                content(f)
+            else:
+                f.write(content)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -341,17 +345,8 @@ def _write_atomic(path: Path, content: bytes) -> None:
 
 
 def _write_ntriples(path: Path, triples: list[ox.Triple]) -> None:
-    """Serialise triples as N-Triples into path, atomically."""
-    fd, tmp = tempfile.mkstemp(prefix=_TMP, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Serialise triples as N-Triples into path, atomically, streaming rather than building the text first."""
+    _write_atomic(path, lambda f: ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES))
 
 
 def _fsync_dir(path: Path) -> None:
