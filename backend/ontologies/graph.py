@@ -559,29 +559,22 @@ class _Builder:
             if isinstance(o, str) and not o.startswith("_:"):
                 self.class_node(s)
                 self.class_node(o)
-        named_super: dict[str, list[str]] = defaultdict(list)
-        for s, o in self.sub:
-            if s in (THING, NOTHING):
-                continue
-            owner = self.class_node(s)
-            if isinstance(o, str) and o.startswith("_:"):
-                self.attach(owner, "subClassOf", o)
-            elif isinstance(o, str) and o != s:
-                target = self.class_node(o)
-                self.edge(owner, target, "subClassOf", "subClassOf", None, (f"{owner.var} rdfs:subClassOf {target.var} .",))
-                if o != THING:
-                    named_super[s].append(o)
-                g.parents[s].append(o)
-                g.children[o].append(s)
-        for s, o in self.eq:
-            owner = self.class_node(s)
-            if isinstance(o, str) and o.startswith("_:"):
-                self.attach(owner, "equivalentClass", o)
-            elif isinstance(o, str) and o != s:
-                target = self.class_node(o)
-                self.edge(owner, target, "equivalentClass", "equivalentClass", None, (f"{owner.var} owl:equivalentClass {target.var} .",))
+        for pairs, relation, sparql in ((self.sub, "subClassOf", "rdfs:subClassOf"),
+                                        (self.eq, "equivalentClass", "owl:equivalentClass")):
+            for s, o in pairs:
+                if relation == "subClassOf" and s in (THING, NOTHING):
+                    continue
+                owner = self.class_node(s)
+                if isinstance(o, str) and o.startswith("_:"):
+                    self.attach(owner, relation, o)
+                elif isinstance(o, str) and o != s:
+                    target = self.class_node(o)
+                    self.edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
+                    if relation == "subClassOf":
+                        g.parents[s].append(o)
+                        g.children[o].append(s)
         for node in list(g.nodes.values()):
-            if node.kind == "class" and not named_super.get(node.id) and node.id not in g.parents:
+            if node.kind == "class" and node.id not in g.parents:
                 self.edge(node, g.nodes[THING], "subClassOf", "implicit", None, (
                     f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
                 ))
