@@ -26,9 +26,9 @@ sys.path.insert(0, str(ROOT))
 
 from werkzeug.serving import WSGIRequestHandler, make_server  # noqa: E402
 
-import backend  # noqa: E402
+import mixing_kb  # noqa: E402
 from app import create_app  # noqa: E402
-from backend.knowledge import InferenceRequest  # noqa: E402
+from mixing_kb.knowledge import InferenceRequest  # noqa: E402
 
 SHARED_CASES = ROOT.parent / "shared" / "spec" / "acceptance" / "inference_cases.json"
 
@@ -139,7 +139,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     cases = load_cases()
-    engine = backend.engine()
+    engine = mixing_kb.engine()
     print(f"{len(cases)} cases; fast path {args.rounds} rounds each")
 
     fast, single = bench_in_process(engine, cases, args.rounds)

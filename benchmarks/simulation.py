@@ -23,10 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from goals import report  # noqa: E402
 sys.path.insert(0, str(ROOT))
 
-import backend  # noqa: E402
-from sim.jobs import SimulationJobs  # noqa: E402
-from sim.plan import simulate  # noqa: E402
-from sim.settings import Settings  # noqa: E402
+import mixing_kb  # noqa: E402
+from mixing_kb.sim.jobs import SimulationJobs  # noqa: E402
+from mixing_kb.sim.plan import simulate  # noqa: E402
+from mixing_kb.sim.settings import Settings  # noqa: E402
 
 CASES = [
     ("stir", ["milk"], "wooden spoon", "pot"),
@@ -48,7 +48,7 @@ GOAL_ERROR_MM = 5.0
 
 def infer(case):
     task, ingredients, tool, container = case
-    return backend.infer(task=task, ingredients=ingredients, tool=tool, container=container)
+    return mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container)
 
 
 def measure(case, settings: Settings, repeats: int) -> dict:

@@ -1,4 +1,4 @@
-"""Build ontology/mixing.owl (RDF/XML) from src/mixing.ttl and the SWRL rules in src/rules.swrl.
+"""Build mixing_kb/ontology/mixing.owl (RDF/XML) from src/mixing.ttl and the SWRL rules in src/rules.swrl.
 
     python ontology/build.py           write mixing.owl
     python ontology/build.py --check   exit 1 if mixing.owl is not what the sources give
@@ -20,7 +20,7 @@ from rdflib.namespace import DCTERMS, OWL, RDF, RDFS
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "src" / "mixing.ttl"
 RULES = HERE / "src" / "rules.swrl"
-TARGET = HERE / "mixing.owl"
+TARGET = HERE.parent / "mixing_kb" / "ontology" / "mixing.owl"  # shipped in the package; ontology/mixing.owl links to it
 
 MIX = Namespace("http://www.ease-crc.org/ont/mixing#")
 SWRL = Namespace("http://www.w3.org/2003/11/swrl#")

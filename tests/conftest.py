@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-import backend
+import mixing_kb
 from app import create_app
-from backend.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.knowledge import DEFAULT_ONTOLOGY
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("MIXING_SHARED", ROOT.parent / "shared"))
@@ -30,7 +30,7 @@ def load_json(*parts: str):
 
 @pytest.fixture(scope="session")
 def engine():
-    return backend.engine(DEFAULT_ONTOLOGY)
+    return mixing_kb.engine(DEFAULT_ONTOLOGY)
 
 
 @pytest.fixture(scope="session")
@@ -50,7 +50,7 @@ def client(app):
 
 @pytest.fixture(scope="session")
 def openapi():
-    from backend.web.openapi import openapi_document
+    from mixing_kb.web.openapi import openapi_document
 
     return openapi_document()
 

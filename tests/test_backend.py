@@ -7,34 +7,34 @@ import sys
 
 import pytest
 
-import backend
-from backend.errors import NoRuleError, RequestError, UnknownNameError
+import mixing_kb
+from mixing_kb.errors import NoRuleError, RequestError, UnknownNameError
 from conftest import ROOT
 
 
 def test_infer_function():
-    result = backend.infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")
+    result = mixing_kb.infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")
     assert [m["name"] for m in result["motions"]] == ["WhirlstormMotion"]
     assert result["motions"][0]["action_radius"]["upper"] == pytest.approx(0.0745)
 
 
 def test_infer_function_takes_dimensions_as_tuples():
-    result = backend.infer(task="mix", ingredients=("milk",), tool="fork", container_dimensions=(0.2, 0.2, 0.1))
+    result = mixing_kb.infer(task="mix", ingredients=("milk",), tool="fork", container_dimensions=(0.2, 0.2, 0.1))
     assert result["container"]["dimensions"] == [0.2, 0.2, 0.1]
 
 
 def test_infer_function_raises_the_backend_errors():
     with pytest.raises(UnknownNameError):
-        backend.infer(task="juggle", ingredients=["milk"])
+        mixing_kb.infer(task="juggle", ingredients=["milk"])
     with pytest.raises(NoRuleError):
-        backend.infer(task="stir", ingredients=["onion"])
+        mixing_kb.infer(task="stir", ingredients=["onion"])
     with pytest.raises(RequestError):
-        backend.infer(task="stir", ingredients=[])
+        mixing_kb.infer(task="stir", ingredients=[])
 
 
 def test_backend_does_not_import_flask():
     code = (
-        "import sys, backend; backend.infer(task='mix', ingredients=['milk']); "
+        "import sys, mixing_kb; mixing_kb.infer(task='mix', ingredients=['milk']); "
         "assert 'flask' not in sys.modules, 'backend imported flask'"
     )
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from backend.errors import AmbiguousNameError, UnknownNameError
-from backend.knowledge.names import normalize
+from mixing_kb.errors import AmbiguousNameError, UnknownNameError
+from mixing_kb.knowledge.names import normalize
 
 
 @pytest.mark.parametrize(

@@ -23,8 +23,8 @@ from schemathesis.specs.openapi.checks import (
 )
 
 from app import create_app
-from backend.knowledge import DEFAULT_ONTOLOGY
-from backend.web.openapi import openapi_document
+from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.web.openapi import openapi_document
 
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance,
           response_headers_conformance, negative_data_rejection, unsupported_method]

@@ -9,10 +9,10 @@ from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import RDF, RDFS
 
 import spec
-from backend.errors import KnowledgeBaseError
-from backend.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
-from backend.knowledge.base import MIX, local_name
-from backend.knowledge.rules import SWRL
+from mixing_kb.errors import KnowledgeBaseError
+from mixing_kb.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
+from mixing_kb.knowledge.base import MIX, local_name
+from mixing_kb.knowledge.rules import SWRL
 from conftest import shared_path
 
 TYPES = ["LiquidIngredient", "PowderIngredient", "SemiLiquidIngredient", "SolidIngredient"]

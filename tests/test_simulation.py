@@ -8,11 +8,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-import backend
-from backend.errors import InfeasibleMotionError, MissingDimensionsError, PhaseFailedError, RequestError
-from sim.plan import simulate
-from sim.scene import RIM_TOLERANCE, TABLE_TOP, Scene, ellipse_segments
-from sim.settings import MAX_DENSITY, MAX_REPETITIONS, Settings, check
+import mixing_kb
+from mixing_kb.errors import InfeasibleMotionError, MissingDimensionsError, PhaseFailedError, RequestError
+from mixing_kb.sim.plan import simulate
+from mixing_kb.sim.scene import RIM_TOLERANCE, TABLE_TOP, Scene, ellipse_segments
+from mixing_kb.sim.settings import MAX_DENSITY, MAX_REPETITIONS, Settings, check
 
 # (task, ingredients, tool) for each motion type: the rule table of the mixing knowledge, section 4
 MOTION_CASES = {
@@ -30,7 +30,7 @@ _runs: dict = {}
 
 
 def infer(task, ingredients, tool, container, **kw):
-    return backend.infer(task=task, ingredients=ingredients, tool=tool, container=container, **kw)
+    return mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container, **kw)
 
 
 def run_of(motion: str, container: str, **settings):
@@ -130,7 +130,7 @@ def test_an_infeasible_motion_is_refused_with_the_numbers():
 
 def test_a_failing_phase_stops_the_run_and_says_why():
     # a metre-long tool puts its handle beyond the Panda's reach
-    inference = backend.infer(task="stir", ingredients=["milk"], tool_dimensions=[0.05, 0.05, 1.0], container="pot")
+    inference = mixing_kb.infer(task="stir", ingredients=["milk"], tool_dimensions=[0.05, 0.05, 1.0], container="pot")
     with pytest.raises(PhaseFailedError) as info:
         simulate(inference)
     error = info.value.to_dict()["error"]
@@ -141,7 +141,7 @@ def test_a_failing_phase_stops_the_run_and_says_why():
 
 def test_a_run_without_a_tool_size_is_refused():
     with pytest.raises(MissingDimensionsError):
-        check(backend.infer(task="stir", ingredients=["milk"], container="pot"))
+        check(mixing_kb.infer(task="stir", ingredients=["milk"], container="pot"))
 
 
 @pytest.mark.parametrize("settings, field", [
@@ -217,7 +217,7 @@ def test_the_container_is_drawn_as_its_meshes_not_as_its_collision_boxes(scene):
 
 
 def test_the_tool_has_its_real_size(scene):
-    from sim.scene import HEADS
+    from mixing_kb.sim.scene import HEADS
 
     tip = scene.tool_tip()
     share, outline = HEADS["whisk"]

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from app import create_app
-from backend.knowledge import DEFAULT_ONTOLOGY
-from sim.jobs import SimulationJobs
+from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.sim.jobs import SimulationJobs
 
 STIR = {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon", "container": "salad bowl"}
 
@@ -173,7 +173,7 @@ def test_a_full_queue_answers_429_with_the_limit(tmp_path, validate):
 
 def test_a_killed_worker_fails_its_job_and_the_next_job_still_runs(tmp_path):
     jobs = SimulationJobs(tmp_path / "simulations", workers=1, max_queued=4, timeout_s=60)
-    from backend import infer
+    from mixing_kb import infer
 
     inference = infer(**STIR)
     try:
@@ -198,7 +198,7 @@ def test_a_killed_worker_fails_its_job_and_the_next_job_still_runs(tmp_path):
 
 def test_a_worker_past_its_time_limit_is_stopped_and_failed(tmp_path):
     jobs = SimulationJobs(tmp_path / "simulations", workers=1, max_queued=2, timeout_s=0.3)
-    from backend import infer
+    from mixing_kb import infer
 
     try:
         job = jobs.submit(infer(**STIR), {})

@@ -13,9 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import backend
-from backend.knowledge import action_radius
-from sim import trajectories as T
+import mixing_kb
+from mixing_kb.knowledge import action_radius
+from mixing_kb.sim import trajectories as T
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
 SVG = "{http://www.w3.org/2000/svg}"
@@ -31,7 +31,7 @@ PAIRS = [("wooden spoon", "pot"), ("whisk", "pot"), ("wooden spoon", "salad bowl
 
 
 def ontology_parameters(name: str) -> dict:
-    return dict(backend.engine().kb.motions[MIX + name].parameters)
+    return dict(mixing_kb.engine().kb.motions[MIX + name].parameters)
 
 
 def entry_from_ontology(name, container, tool, parameters=None):
@@ -46,7 +46,7 @@ def entry_from_ontology(name, container, tool, parameters=None):
 def case(name, tool, container):
     """(motion entry, container dims, tool dims) from a real inference answer."""
     task, ingredients = TASKS.get(name, ("stir", ["milk"]))
-    answer = backend.infer(task=task, ingredients=ingredients, tool=tool, container=container)
+    answer = mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container)
     cont, tool_dims = tuple(answer["container"]["dimensions"]), tuple(answer["tool"]["dimensions"])
     if name == DIVING:
         return entry_from_ontology(name, cont, tool_dims), cont, tool_dims
@@ -103,7 +103,7 @@ def test_every_default_plan_of_the_knowledge_base_stays_under_the_simulations_bu
     counts = []
     for tool, container in PAIRS:
         for task, ingredients in [*TASKS.values(), ("beat", ["flour"])]:
-            answer = backend.infer(task=task, ingredients=ingredients, tool=tool, container=container)
+            answer = mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container)
             traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"],
                                    tool=answer["tool"]["dimensions"])
             counts.append(len(traj.points))
@@ -297,7 +297,7 @@ def test_circular_diving_never_goes_below_the_floor_clearance():
 
 
 def test_a_compound_motion_keeps_its_order_and_has_a_straight_transition_between_parts():
-    answer = backend.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
+    answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
     motions = answer["motions"]
     traj = T.plan_sequence(motions, container=answer["container"]["dimensions"], tool=answer["tool"]["dimensions"])
     names = [m["name"] for m in motions]
@@ -325,7 +325,7 @@ def test_a_sequence_plans_the_first_motion_too_and_each_part_as_planned_alone():
 
 
 def test_an_infeasible_motion_is_refused_plainly():
-    answer = backend.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
+    answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
     [entry] = answer["motions"]
     assert entry["feasible"] is False
     with pytest.raises(ValueError, match=r"CircularMotion does not fit: its upper action radius is -0\.006 m"):
@@ -337,7 +337,7 @@ def test_an_infeasible_motion_is_refused_plainly():
 
 
 def test_a_forced_infeasible_motion_uses_its_nominal_radii_and_exceeds_the_upper_radius():
-    answer = backend.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
+    answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
     [entry] = answer["motions"]
     cont = answer["container"]["dimensions"]
     traj = T.plan_motion(entry, container=cont, force=True)
@@ -390,7 +390,7 @@ def test_unknown_motions_and_missing_parameters_are_refused():
 
 
 def test_csv_round_trip_gives_the_points_exactly_and_each_points_segment():
-    answer = backend.infer(task="beat", ingredients=["flour"], tool="whisk", container="salad bowl")
+    answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="whisk", container="salad bowl")
     traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"])
     rows = list(csv.DictReader(io.StringIO(traj.to_csv())))
     assert traj.to_csv().splitlines()[0] == "x,y,z,segment"
@@ -419,7 +419,7 @@ def test_points_are_read_only():
 
 
 def test_svg_parses_and_draws_rim_radii_planned_and_executed_paths_legend_and_scale_bar():
-    answer = backend.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
+    answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
     traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"], density=2000)
     assert len(traj.points) > T.SVG_MAX_POINTS
     executed = traj.points + 0.002
@@ -439,7 +439,7 @@ def test_svg_parses_and_draws_rim_radii_planned_and_executed_paths_legend_and_sc
 
 
 def test_svg_says_when_the_radii_are_forced():
-    answer = backend.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
+    answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
     traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"], force=True)
     texts = [t.text for t in ET.fromstring(traj.to_svg()).iter(f"{SVG}text")]
     assert any("forced" in t for t in texts)

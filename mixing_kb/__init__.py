@@ -1,6 +1,6 @@
 """Plain-Python core of the mixing knowledge base; knows nothing of Flask.
 
-    >>> from backend import infer
+    >>> from mixing_kb import infer
     >>> infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")["motions"][0]["name"]
     'WhirlstormMotion'
 """

@@ -19,7 +19,7 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-from backend.errors import (
+from mixing_kb.errors import (
     MixingError,
     QueueFullError,
     SimulationNotFoundError,

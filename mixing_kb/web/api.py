@@ -8,7 +8,7 @@ import math
 from flask import Blueprint, current_app, jsonify, request, send_file, session, url_for
 from werkzeug.exceptions import RequestEntityTooLarge
 
-from sim.settings import Settings, check as check_simulation
+from mixing_kb.sim.settings import Settings, check as check_simulation
 
 from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..knowledge import InferenceRequest

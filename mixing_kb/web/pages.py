@@ -8,18 +8,26 @@ from flask import Blueprint, abort, current_app, render_template, send_from_dire
 
 bp = Blueprint("pages", __name__)
 
+# An installed wheel carries the npm files in vendor/ (see setup.py); a source tree serves node_modules.
+PACKAGED = Path(__file__).resolve().parent / "vendor"
 NODE_MODULES = Path(__file__).resolve().parents[2] / "node_modules"
 # Only these npm packages are served, and only from their own folders.
 VENDOR = {"vis-network"}
 
 
-def _node_modules() -> Path:
-    return Path(current_app.config.get("NODE_MODULES") or NODE_MODULES)
+def _package_folder(package: str) -> Path:
+    """Where an npm package's files are: the config's NODE_MODULES, the wheel's vendor/, else node_modules."""
+    configured = current_app.config.get("NODE_MODULES")
+    if configured:
+        return Path(configured) / package
+    if (PACKAGED / package).is_dir():
+        return PACKAGED / package
+    return NODE_MODULES / package
 
 
 def missing_packages() -> list[str]:
     """The served npm packages that are not installed: the page says to run npm ci."""
-    return sorted(p for p in VENDOR if not (_node_modules() / p).is_dir())
+    return sorted(p for p in VENDOR if not _package_folder(p).is_dir())
 
 
 @bp.get("/")
@@ -31,7 +39,7 @@ def index():
 def vendor(package: str, filename: str):
     if package not in VENDOR:
         abort(404)
-    folder = _node_modules() / package
+    folder = _package_folder(package)
     if not folder.is_dir():
         abort(404, description=f"The front-end package {package} is not installed: run npm ci in the project folder.")
     return send_from_directory(folder, filename, max_age=86400)

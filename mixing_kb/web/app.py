@@ -1,0 +1,95 @@
+"""The Flask application factory: create_app(test_config=None)."""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+from flask import Flask
+
+import mixing_kb
+from mixing_kb.errors import MixingError
+from mixing_kb.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
+from mixing_kb.ontologies.sparql import SparqlRunner
+from mixing_kb.ontologies.explorer import Explorer
+from mixing_kb.ontologies.store import OntologyStore
+from .api import bp as api_bp
+from .cli import infer_command, simulate_command
+from .errors import register_error_handlers
+from .pages import bp as pages_bp
+from mixing_kb.sim.jobs import SimulationJobs
+
+
+def create_app(test_config: dict | None = None) -> Flask:
+    """Build the app; test_config overrides the defaults and the instance config file."""
+    # Where uploads, results and the session key live; MIXING_INSTANCE_PATH sets it for deployments.
+    instance_path = (test_config or {}).get("INSTANCE_PATH") or os.environ.get("MIXING_INSTANCE_PATH")
+    app = Flask(__name__, instance_relative_config=True,
+                instance_path=str(Path(instance_path).resolve()) if instance_path else None)
+    app.config.from_mapping(
+        ONTOLOGY=str(DEFAULT_ONTOLOGY),
+        MAX_UPLOAD_BYTES=100 * 1024 * 1024,
+        MAX_JSON_BYTES=1024 * 1024,
+        SESSION_COOKIE_SAMESITE="Lax",
+        JSON_SORT_KEYS=False,
+        SPARQL_TIMEOUT_S=10.0,
+        SPARQL_MAX_ROWS=10_000,
+        SPARQL_MEMORY_MB=2048,
+        SIM_WORKERS=1,
+        SIM_MAX_QUEUED=8,
+        SIM_TIMEOUT_S=120.0,
+    )
+    if test_config is None:
+        app.config.from_pyfile("config.py", silent=True)
+        app.config.from_prefixed_env("MIXING")
+    else:
+        app.config.from_mapping(test_config)
+    os.makedirs(app.instance_path, exist_ok=True)
+    if app.config.get("MAX_CONTENT_LENGTH") is None:
+        # the multipart envelope around the file needs a little room beyond the file itself
+        app.config["MAX_CONTENT_LENGTH"] = app.config["MAX_UPLOAD_BYTES"] + 64 * 1024
+    if not app.config.get("SECRET_KEY"):
+        app.config["SECRET_KEY"] = _secret_key(Path(app.instance_path) / "secret_key")
+    app.json.sort_keys = False
+    app.json.ensure_ascii = False
+
+    app.extensions["mixing_engine"] = mixing_kb.engine(Path(app.config["ONTOLOGY"]))
+    app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])
+    app.extensions["ontology_store"] = OntologyStore(
+        Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
+    )
+    app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"])
+    app.extensions["simulation_jobs"] = SimulationJobs(
+        Path(app.instance_path) / "simulations", workers=app.config["SIM_WORKERS"],
+        max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],
+    )
+    register_error_handlers(app)
+    app.register_blueprint(pages_bp)
+    app.register_blueprint(api_bp)
+    app.cli.add_command(infer_command)
+    app.cli.add_command(simulate_command)
+    return app
+
+
+def _secret_key(path: Path) -> str:
+    """The instance's session key, made at first start and kept in a file only its owner reads."""
+    if not path.exists():
+        tmp = path.with_name(f".{path.name}-{secrets.token_hex(4)}")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(secrets.token_hex(32))
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            os.link(tmp, path)  # fails if another process made the key first; then its key is used
+        except FileExistsError:
+            pass
+        finally:
+            tmp.unlink()
+    return path.read_text().strip()
+
+

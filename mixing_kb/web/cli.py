@@ -1,0 +1,207 @@
+"""The command-line commands: flask --app app infer and simulate."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+import click
+from flask.cli import with_appcontext
+
+from mixing_kb.errors import MixingError
+from mixing_kb.knowledge import InferenceRequest
+from mixing_kb.sim.jobs import write_run
+
+
+def _format(result: dict) -> str:
+    """A person-readable rendering of an inference result."""
+    lines = []
+    task = result["task"]
+    lines.append(f"Task         {task['label']}  (from {task['input']!r}, score {task['score']:.0f})")
+    for i, ing in enumerate(result["ingredients"]):
+        head = "Ingredients  " if i == 0 else "             "
+        lines.append(f"{head}{ing['label']}: {ing['type']}  (from {ing['input']!r}, score {ing['score']:.0f})")
+    for key in ("tool", "container"):
+        obj = result[key]
+        if obj:
+            dims = " × ".join(f"{d:g}" for d in obj["dimensions"]) if obj["dimensions"] else "?"
+            lines.append(f"{key.capitalize():<13}{obj['label'] or '(given size)'}  {dims} m ({obj['dimensions_source']})")
+    lines.append(f"Signature    {' + '.join(result['signature'])}")
+    lines.append(f"Rule         {result['rule']['name']}: {result['rule']['text']}")
+    lines.append("Motions")
+    for i, m in enumerate(result["motions"], 1):
+        params = ", ".join(f"{k}={v:g}" for k, v in m["parameters"].items())
+        radius = m["action_radius"]
+        where = f"radius {radius['upper']:g}..{radius['lower']:g} m" if radius else "radius not computed"
+        fit = {True: "fits", False: "DOES NOT FIT", None: ""}[m["feasible"]]
+        lines.append(f"  {i}. {m['name']}  {where}  {fit}".rstrip())
+        lines.append(f"     {params}")
+    lines.append("Task tree")
+    for step in result["task_tree"]:
+        params = ", ".join(f"{k}={v}" for k, v in step["parameters"].items() if v is not None)
+        lines.append(f"  {step['step']}. {step['action']}" + (f"  ({params})" if params else ""))
+    for w in result["warnings"]:
+        lines.append(f"Warning      {w}")
+    return "\n".join(lines)
+
+
+def _plan_options(*, objects_required: bool):
+    """The options naming a task, its ingredients, the tool and the container, shared by infer and simulate."""
+    options = [
+        click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold."),
+        click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more."),
+        click.option("--tool", required=objects_required, default=None, help="The tool, e.g. whisk."),
+        click.option("--container", required=objects_required, default=None, help="The container, e.g. pot."),
+        click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres."),
+        click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres."),
+    ]
+
+    def apply(command):
+        for option in reversed(options):
+            command = option(command)
+        return command
+
+    return apply
+
+
+def _request(task, ingredients, tool, container, tool_dimensions, container_dimensions, **extra) -> InferenceRequest:
+    return InferenceRequest.of(
+        task=task, ingredients=list(ingredients), tool=tool, container=container,
+        tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
+        container_dimensions=list(container_dimensions) if container_dimensions else None, **extra,
+    )
+
+
+@click.command("infer")
+@with_appcontext
+@_plan_options(objects_required=False)
+@click.option("--reasoner", type=click.Choice(["fast", "hermit"]), default="fast", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print the API's JSON instead of text.")
+def infer_command(task, ingredients, tool, container, tool_dimensions, container_dimensions, reasoner, as_json):
+    """Infer how to mix: motions, parameters, action radii and the task tree."""
+    from flask import current_app
+
+    engine = current_app.extensions["mixing_engine"]
+    try:
+        result = engine.infer(_request(task, ingredients, tool, container, tool_dimensions, container_dimensions,
+                                       reasoner=reasoner))
+    except MixingError as exc:
+        if as_json:
+            click.echo(json.dumps(exc.to_dict(), indent=2, ensure_ascii=False))
+        else:
+            hint = ""
+            suggestions = exc.fields.get("suggestions")
+            if suggestions:
+                hint = "\nClosest: " + ", ".join(f"{s['label']} ({s['score']:.0f})" for s in suggestions)
+            click.echo(f"Error ({exc.code}): {exc.message}{hint}", err=True)
+        raise SystemExit(2)
+    click.echo(json.dumps(result, indent=2, ensure_ascii=False) if as_json else _format(result))
+
+
+@contextmanager
+def _stdout_to_stderr():
+    """Send what pybullet's C code prints to the terminal's stderr, so stdout holds only the answer."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+@click.command("simulate")
+@with_appcontext
+@_plan_options(objects_required=True)
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="simulation", show_default=True,
+              help="Folder for result.json, snapshot.png, trajectory.svg and the CSVs.")
+@click.option("--force", is_flag=True, help="Run a motion the tool does not fit, to see the contacts.")
+@click.option("--density", type=float, default=None, help="Waypoints per metre of path.")
+@click.option("--repetitions", type=int, default=None, help="Repetitions of each motion.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result JSON instead of a summary.")
+def simulate_command(task, ingredients, tool, container, tool_dimensions, container_dimensions, out_dir, force,
+                     density, repetitions, as_json):
+    """Run the inferred task tree in a headless pybullet simulation here, with a progress bar."""
+    from flask import current_app
+
+    from mixing_kb.sim.settings import Settings
+
+    engine = current_app.extensions["mixing_engine"]
+    try:
+        settings = Settings.from_json({"force": force, "density": density, "repetitions": repetitions})
+        inference = engine.infer(_request(task, ingredients, tool, container, tool_dimensions, container_dimensions))
+        with _stdout_to_stderr():
+            from mixing_kb.sim.plan import simulate
+
+            with click.progressbar(length=1000, label="Simulating", file=sys.stderr, show_eta=False,
+                                   item_show_func=lambda phase: phase) as bar:
+                def progress(fraction: float, phase: str) -> None:
+                    bar.update(max(0, int(fraction * 1000) - bar.pos), phase)
+
+                run = simulate(inference, settings, progress=progress)
+    except MixingError as exc:
+        if as_json:
+            click.echo(json.dumps(exc.to_dict(), indent=2, ensure_ascii=False))
+        else:
+            click.echo(f"Error ({exc.code}): {exc.message}", err=True)
+        raise SystemExit(1 if exc.status >= 500 else 2)
+    out = Path(out_dir)
+    write_run(out, run.files())
+    result = run.result
+    if as_json:
+        click.echo(json.dumps(result, indent=2, ensure_ascii=False))
+        return
+    m = result["metrics"]
+    click.echo(f"Motions      {' then '.join(result['motions'])}" + ("  (forced)" if result["forced"] else ""))
+    click.echo(f"Robot        {result['setup']['robot']}")
+    click.echo("Container    held by a fixture (a fixed constraint), in place of a second arm")
+    for phase in result["phases"]:
+        click.echo(f"  {'ok ' if phase['ok'] else 'FAIL'} {phase['name']:<34} {phase['wall_time_s']:6.2f} s wall "
+                   f"{phase['sim_time_s']:6.2f} s sim  {phase['contacts']} contacts")
+    click.echo(f"Tracking     {m['tracking_error_mm']['mean']:.2f} mm mean, {m['tracking_error_mm']['max']:.2f} mm max "
+               f"over {m['waypoints']} waypoints")
+    click.echo(f"Contacts     {m['tool_container_contacts']} steps with tool-container contact")
+    click.echo(f"Max radius   {m['max_radius_m'] * 1000:.1f} mm from the container's axis")
+    click.echo(f"Time         {m['wall_time_s']:.2f} s wall, {m['sim_time_s']:.2f} s simulated ({m['realtime_factor']:.1f}x)")
+    for name in ("snapshot.png", "trajectory.svg", "result.json"):
+        click.echo(f"Wrote        {out / name}")
+
+
+@click.command("serve")
+@click.option("--host", default="127.0.0.1", show_default=True)
+@click.option("--port", default=5000, type=int, show_default=True)
+@click.option("--workers", default=2, type=int, show_default=True, help="gunicorn worker processes.")
+@click.option("--threads", default=4, type=int, show_default=True, help="Threads per worker.")
+def serve_command(host: str, port: int, workers: int, threads: int) -> None:
+    """Serve the app with gunicorn (gthread workers); MIXING_* variables configure it."""
+    from gunicorn.app.base import BaseApplication
+
+    from .app import create_app
+
+    class _Server(BaseApplication):
+        def load_config(self) -> None:
+            self.cfg.set("bind", f"{host}:{port}")
+            self.cfg.set("workers", workers)
+            self.cfg.set("worker_class", "gthread")
+            self.cfg.set("threads", threads)
+
+        def load(self):
+            return create_app()
+
+    _Server().run()
+
+
+def main() -> None:
+    """The mixing-kb console script: serve, infer, simulate and Flask's own commands."""
+    from flask.cli import FlaskGroup
+
+    from .app import create_app
+
+    group = FlaskGroup(create_app=lambda: create_app(), help="The mixing knowledge base and its web app.")
+    group.add_command(serve_command)
+    group.main(prog_name="mixing-kb")
