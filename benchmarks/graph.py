@@ -33,11 +33,11 @@ REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "gen
 
 def run_project(path: Path) -> dict:
     """What the app does for a new upload: load, build the graph, lay it out, serialise its JSON."""
-    from mixing_kb.ontologies.explorer import Explored
-    from mixing_kb.ontologies.graph import build_graph
-    from mixing_kb.ontologies.loading import load_bytes
-    from mixing_kb.ontologies.query_builder import QueryBuilder
-    from mixing_kb.ontologies.search import ClassIndex
+    from mixing_kb.core.ontologies.explorer import Explored
+    from mixing_kb.core.ontologies.graph import build_graph
+    from mixing_kb.core.ontologies.loading import load_bytes
+    from mixing_kb.core.ontologies.query_builder import QueryBuilder
+    from mixing_kb.core.ontologies.search import ClassIndex
 
     warm = (ROOT / "ontology" / "mixing.owl").read_bytes()  # a running server has read a file before
     build_graph(load_bytes(warm, filename="mixing.owl").triples)
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
         one(args.one[0], args.one[1], int(args.one[2]))
         return 0
 
-    from mixing_kb.ontologies.synthetic import generate
+    from mixing_kb.core.ontologies.synthetic import generate
 
     folder = Path(tempfile.mkdtemp(prefix="graph-bench-"))
     cases: list[tuple[str, Path, Path | None]] = []

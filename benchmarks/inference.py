@@ -28,7 +28,7 @@ from werkzeug.serving import WSGIRequestHandler, make_server  # noqa: E402
 
 import mixing_kb  # noqa: E402
 from app import create_app  # noqa: E402
-from mixing_kb.knowledge import InferenceRequest  # noqa: E402
+from mixing_kb.core.knowledge import InferenceRequest  # noqa: E402
 
 SHARED_CASES = ROOT.parent / "shared" / "spec" / "acceptance" / "inference_cases.json"
 

@@ -11,9 +11,9 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
-from . import errors
-from .errors import MixingError
-from .knowledge import DEFAULT_ONTOLOGY, Engine, InferenceRequest, KnowledgeBase
+from .core import errors
+from .core.errors import MixingError
+from .core.knowledge import DEFAULT_ONTOLOGY, Engine, InferenceRequest, KnowledgeBase
 
 __all__ = ["infer", "engine", "Engine", "InferenceRequest", "KnowledgeBase", "MixingError", "errors"]
 

@@ -10,7 +10,7 @@ import pytest
 
 import mixing_kb
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("MIXING_SHARED", ROOT.parent / "shared"))

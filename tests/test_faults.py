@@ -17,7 +17,7 @@ from urllib.parse import quote
 import pytest
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from conftest import ROOT
 
 OWL = "http://www.w3.org/2002/07/owl#"
@@ -226,7 +226,7 @@ def test_many_requests_to_one_ontology_at_once_give_identical_answers(tmp_path, 
 CHILD = """
 import io, resource, signal, sys
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 if len(sys.argv) > 2:  # the largest file this process may write, to make its writes fail part way
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), int(sys.argv[2])))

@@ -11,11 +11,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.ontologies.graph import OWL, RDF, RDFS, THING, build_graph
-from mixing_kb.ontologies.query_builder import QueryBuilder, predicate_of
-from mixing_kb.ontologies.search import ClassIndex
-from mixing_kb.ontologies.synthetic import generate
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.graph import OWL, RDF, RDFS, THING, build_graph
+from mixing_kb.core.ontologies.query_builder import QueryBuilder, predicate_of
+from mixing_kb.core.ontologies.search import ClassIndex
+from mixing_kb.core.ontologies.synthetic import generate
 from conftest import SHARED
 
 FUNCTIONAL = {"SOMA-HOME.owl", "DUL.owl", "general_import.owl"}
@@ -225,7 +225,7 @@ def test_query_builder_suggests_only_what_the_graph_allows():
 
 
 def test_query_builder_refuses_triples_not_in_the_graph():
-    from mixing_kb.errors import RequestError
+    from mixing_kb.core.errors import RequestError
 
     builder = QueryBuilder(build_graph(parse(DEFAULT_ONTOLOGY)))
     with pytest.raises(RequestError):

@@ -25,8 +25,8 @@ import pytest
 from werkzeug.test import EnvironBuilder, run_wsgi_app
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
 from chromium import serve
 from conftest import shared_path
 from syntaxes import in_every_syntax

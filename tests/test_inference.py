@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from mixing_kb.knowledge import action_radius
+from mixing_kb.core.knowledge import action_radius
 from conftest import load_json
 
 CASES = load_json("spec", "acceptance", "inference_cases.json")

@@ -13,9 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mixing_kb.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
+from mixing_kb.core.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
 from syntaxes import PREFIXES, in_every_syntax
 from conftest import shared_path
 
@@ -489,7 +489,7 @@ def test_obo_flat_files_load_by_content(filename):
 
 
 def test_broken_obo_is_a_clear_parse_error():
-    from mixing_kb.errors import OntologyParseError
+    from mixing_kb.core.errors import OntologyParseError
 
     with pytest.raises(OntologyParseError) as info:
         load_bytes(OBO.replace(b"[Term]\nid: FOOD:0000002", b"[Term\nid FOOD:0000002"), filename="food.obo")

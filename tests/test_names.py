@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from mixing_kb.errors import AmbiguousNameError, UnknownNameError
-from mixing_kb.knowledge.names import normalize
+from mixing_kb.core.errors import AmbiguousNameError, UnknownNameError
+from mixing_kb.core.knowledge.names import normalize
 
 
 @pytest.mark.parametrize(

@@ -7,7 +7,7 @@ import io
 import pytest
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from conftest import shared_path
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .

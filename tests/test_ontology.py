@@ -14,8 +14,8 @@ from rdflib import Graph, URIRef
 from rdflib.namespace import OWL, RDF
 
 import spec
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.knowledge.base import MIX
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge.base import MIX
 from conftest import ROOT, shared_path
 
 SWRL_IMP = URIRef("http://www.w3.org/2003/11/swrl#Imp")

@@ -23,7 +23,7 @@ from schemathesis.specs.openapi.checks import (
 )
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.web.openapi import openapi_document
 
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance,

@@ -12,7 +12,7 @@ import pytest
 from playwright.sync_api import expect
 
 from app import create_app
-from mixing_kb.ontologies.loading import load_bytes
+from mixing_kb.core.ontologies.loading import load_bytes
 from chromium import screenshot, serve
 from conftest import shared_path
 

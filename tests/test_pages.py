@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 
 VIS = "/vendor/vis-network/standalone/umd/vis-network.min.js"
 

@@ -7,9 +7,9 @@ from itertools import combinations
 
 import pytest
 
-from mixing_kb.errors import NoRuleError
-from mixing_kb.knowledge import InferenceRequest
-from mixing_kb.knowledge.base import MIX
+from mixing_kb.core.errors import NoRuleError
+from mixing_kb.core.knowledge import InferenceRequest
+from mixing_kb.core.knowledge.base import MIX
 
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="HermiT needs a Java runtime")
 

@@ -9,10 +9,10 @@ from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import RDF, RDFS
 
 import spec
-from mixing_kb.errors import KnowledgeBaseError
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
-from mixing_kb.knowledge.base import MIX, local_name
-from mixing_kb.knowledge.rules import SWRL
+from mixing_kb.core.errors import KnowledgeBaseError
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
+from mixing_kb.core.knowledge.base import MIX, local_name
+from mixing_kb.core.knowledge.rules import SWRL
 from conftest import shared_path
 
 TYPES = ["LiquidIngredient", "PowderIngredient", "SemiLiquidIngredient", "SolidIngredient"]

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import mixing_kb
-from mixing_kb.errors import InfeasibleMotionError, MissingDimensionsError, PhaseFailedError, RequestError
+from mixing_kb.core.errors import InfeasibleMotionError, MissingDimensionsError, PhaseFailedError, RequestError
 from mixing_kb.sim.plan import simulate
 from mixing_kb.sim.scene import RIM_TOLERANCE, TABLE_TOP, Scene, ellipse_segments
 from mixing_kb.sim.settings import MAX_DENSITY, MAX_REPETITIONS, Settings, check

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from app import create_app
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.sim.jobs import SimulationJobs
 
 STIR = {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon", "container": "salad bowl"}

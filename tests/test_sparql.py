@@ -12,15 +12,15 @@ import time
 import pyoxigraph as ox
 import pytest
 
-from mixing_kb.errors import (
+from mixing_kb.core.errors import (
     OntologyNotFoundError,
     QueryAbortedError,
     QueryError,
     QueryRefusedError,
     QueryTimeoutError,
 )
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.ontologies.sparql import MAX_DEPTH, MAX_QUERY_BYTES, SparqlRunner, check_query
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.sparql import MAX_DEPTH, MAX_QUERY_BYTES, SparqlRunner, check_query
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
 PREFIXES = (
@@ -327,7 +327,7 @@ def test_a_missing_file_is_not_found(runner, tmp_path):
 
 
 def test_a_broken_file_is_a_server_error_and_the_worker_lives_on(runner, nt_path, tmp_path):
-    from mixing_kb.errors import MixingError
+    from mixing_kb.core.errors import MixingError
 
     broken = tmp_path / "data.nt"
     broken.write_text("<a> <b> .\n")

@@ -9,9 +9,9 @@ import threading
 import pyoxigraph as ox
 import pytest
 
-from mixing_kb.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.ontologies.store import OntologyStore, Record
+from mixing_kb.core.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.store import OntologyStore, Record
 from conftest import shared_path
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .

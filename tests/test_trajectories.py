@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mixing_kb
-from mixing_kb.knowledge import action_radius
+from mixing_kb.core.knowledge import action_radius
 from mixing_kb.sim import trajectories as T
 
 MIX = "http://www.ease-crc.org/ont/mixing#"

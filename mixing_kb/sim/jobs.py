@@ -19,7 +19,7 @@ from collections import deque
 from pathlib import Path
 from typing import Any
 
-from mixing_kb.errors import (
+from mixing_kb.core.errors import (
     MixingError,
     QueueFullError,
     SimulationNotFoundError,

@@ -14,7 +14,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 import pybullet
 
-from mixing_kb.errors import InfeasibleMotionError, PhaseFailedError
+from mixing_kb.core.errors import InfeasibleMotionError, PhaseFailedError
 
 from . import trajectories
 from .robot import DOWN, FINGER_OPEN, HAND_LINK

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from mixing_kb.errors import InfeasibleMotionError, MissingDimensionsError, RequestError
+from mixing_kb.core.errors import InfeasibleMotionError, MissingDimensionsError, RequestError
 
 REQUEST_FIELDS = ("force", "density", "repetitions")
 # a run stays well inside its time limit: 4 × the trajectory's default density, 10 repetitions of a motion

@@ -10,9 +10,9 @@ from werkzeug.exceptions import RequestEntityTooLarge
 
 from mixing_kb.sim.settings import Settings, check as check_simulation
 
-from ..errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
-from ..knowledge import InferenceRequest
-from ..ontologies.graph import VIEWS as GRAPH_VIEWS
+from ..core.errors import InvalidJSONError, OntologyNotFoundError, RequestError, UploadTooLargeError
+from ..core.knowledge import InferenceRequest
+from ..core.ontologies.graph import VIEWS as GRAPH_VIEWS
 from .openapi import openapi_document
 
 bp = Blueprint("api", __name__, url_prefix="/api")

@@ -12,11 +12,11 @@ from pathlib import Path
 from flask import Flask
 
 import mixing_kb
-from mixing_kb.errors import MixingError
-from mixing_kb.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
-from mixing_kb.ontologies.sparql import SparqlRunner
-from mixing_kb.ontologies.explorer import Explorer
-from mixing_kb.ontologies.store import OntologyStore
+from mixing_kb.core.errors import MixingError
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
+from mixing_kb.core.ontologies.sparql import SparqlRunner
+from mixing_kb.core.ontologies.explorer import Explorer
+from mixing_kb.core.ontologies.store import OntologyStore
 from .api import bp as api_bp
 from .cli import infer_command, simulate_command
 from .errors import register_error_handlers

@@ -11,8 +11,8 @@ from pathlib import Path
 import click
 from flask.cli import with_appcontext
 
-from mixing_kb.errors import MixingError
-from mixing_kb.knowledge import InferenceRequest
+from mixing_kb.core.errors import MixingError
+from mixing_kb.core.knowledge import InferenceRequest
 from mixing_kb.sim.jobs import write_run
 
 

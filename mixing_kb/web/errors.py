@@ -7,7 +7,7 @@ import re
 from flask import Flask, jsonify, request
 from werkzeug.exceptions import HTTPException
 
-from ..errors import MixingError
+from ..core.errors import MixingError
 
 
 def _snake(name: str) -> str:

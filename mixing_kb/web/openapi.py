@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from copy import deepcopy
 
-from ..ontologies.loading import FORMATS
+from ..core.ontologies.loading import FORMATS
 
 _NAME = {"type": "string", "minLength": 1, "maxLength": 200}
 _DIMS = {

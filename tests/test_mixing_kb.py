@@ -8,7 +8,7 @@ import sys
 import pytest
 
 import mixing_kb
-from mixing_kb.errors import NoRuleError, RequestError, UnknownNameError
+from mixing_kb.core.errors import NoRuleError, RequestError, UnknownNameError
 from conftest import ROOT
 
 
@@ -23,7 +23,7 @@ def test_infer_function_takes_dimensions_as_tuples():
     assert result["container"]["dimensions"] == [0.2, 0.2, 0.1]
 
 
-def test_infer_function_raises_the_backend_errors():
+def test_infer_function_raises_the_core_errors():
     with pytest.raises(UnknownNameError):
         mixing_kb.infer(task="juggle", ingredients=["milk"])
     with pytest.raises(NoRuleError):
@@ -32,10 +32,10 @@ def test_infer_function_raises_the_backend_errors():
         mixing_kb.infer(task="stir", ingredients=[])
 
 
-def test_backend_does_not_import_flask():
+def test_the_package_does_not_import_flask():
     code = (
         "import sys, mixing_kb; mixing_kb.infer(task='mix', ingredients=['milk']); "
-        "assert 'flask' not in sys.modules, 'backend imported flask'"
+        "assert 'flask' not in sys.modules, 'mixing_kb imported flask'"
     )
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

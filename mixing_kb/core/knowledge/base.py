@@ -15,7 +15,7 @@ from ..errors import KnowledgeBaseError
 
 __all__ = ["KnowledgeBase", "Term", "Motion", "DEFAULT_ONTOLOGY", "MIX"]
 
-DEFAULT_ONTOLOGY = Path(__file__).resolve().parents[1] / "ontology" / "mixing.owl"
+DEFAULT_ONTOLOGY = Path(__file__).resolve().parents[2] / "ontology" / "mixing.owl"
 
 MIX = Namespace("http://www.ease-crc.org/ont/mixing#")
 DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
