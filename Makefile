@@ -1,5 +1,6 @@
 # make run: install the app and its front-end packages, then serve it at http://127.0.0.1:5000.
-# make test: install what the tests need (Debian's Chromium only when it is missing), then run them all.
+# make test: install what the tests need (Debian's Chromium only when it is missing), then ruff, mypy and the tests;
+# all three always run, pytest last so its summary ends the output, and the target fails if any of them failed.
 PYTHON ?= python3
 CHROMIUM ?= /usr/bin/chromium
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
@@ -21,4 +22,8 @@ test-install:
 	$(PYTHON) -m pip install -e '.[test]'
 
 test: test-install
-	$(PYTHON) -m pytest
+	@status=0; \
+	$(PYTHON) -m ruff check . || status=1; \
+	$(PYTHON) -m mypy || status=1; \
+	$(PYTHON) -m pytest || status=1; \
+	exit $$status
