@@ -26,8 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 SHARED = ROOT.parent / "shared" / "ontologies"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from goals import report  # noqa: E402
 import hpo  # noqa: E402
+from goals import report  # noqa: E402
+
 REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl"]
 
 
@@ -70,7 +71,8 @@ def run_baseline(path: Path) -> dict:
         if p == RDF.type and o in (OWL.Class, RDFS.Class):
             nodes[str(s)] = {"id": str(s), "label": str(s)}
         elif p in (RDFS.subClassOf, OWL.equivalentClass):
-            edges.append({"from": str(s), "to": str(o), "label": "subClassOf" if p == RDFS.subClassOf else "equivalentClass"})
+            label = "subClassOf" if p == RDFS.subClassOf else "equivalentClass"
+            edges.append({"from": str(s), "to": str(o), "label": label})
     for s, label in g.subject_objects(RDFS.label):
         if str(s) in nodes:
             nodes[str(s)]["label"] = str(label)
@@ -93,7 +95,8 @@ def one(kind: str, path: str, repeat: int) -> None:
 
 
 def measure(kind: str, path: Path, repeat: int, timeout: int = 1800) -> dict:
-    done = subprocess.run([sys.executable, __file__, "--one", kind, str(path), str(repeat)], capture_output=True, text=True, timeout=timeout)
+    done = subprocess.run([sys.executable, __file__, "--one", kind, str(path), str(repeat)],
+                          capture_output=True, text=True, timeout=timeout)
     if done.returncode != 0:
         return {"error": done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit {done.returncode}"}
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -104,7 +107,8 @@ def functional_as_rdfxml(path: Path, folder: Path) -> Path:
     import pyhornedowl
 
     out = folder / (path.stem + ".rdfxml.owl")
-    out.write_text(pyhornedowl.open_ontology_from_string(path.read_text(encoding="utf-8"), "ofn").save_to_string("rdf"), encoding="utf-8")
+    ontology = pyhornedowl.open_ontology_from_string(path.read_text(encoding="utf-8"), "ofn")
+    out.write_text(ontology.save_to_string("rdf"), encoding="utf-8")
     return out
 
 
@@ -143,7 +147,8 @@ def main(argv=None) -> int:
         big.write_bytes(generate(50000, seed=2, expressions_per_class=0.7))
         cases.append(("synthetic 50k classes (RDF/XML)", big, None))
 
-    print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}  nodes/edges (project)")
+    print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}"
+          "  nodes/edges (project)")
     results = {}
     for name, path, baseline_path in cases:
         repeat = 1 if name.startswith("synthetic 50k") else args.repeat  # the big one: once each
@@ -156,15 +161,21 @@ def main(argv=None) -> int:
         base_s = baseline.get("seconds")
         ratio = f"{base_s / project['seconds']:7.1f}x" if base_s else "    n/a"
         base_txt = f"{base_s:9.3f}s" if base_s else "    (n/a)"
-        note = "" if baseline_path is None else "  (baseline on the RDF/XML conversion: rdflib cannot read functional syntax)"
-        print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
+        note = "" if baseline_path is None else (
+            "  (baseline on the RDF/XML conversion: rdflib cannot read functional syntax)")
+        print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}"
+              f"{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
               f"  {project['nodes']}/{project['edges']}{note}")
 
-    goal_case = "HPO, first terms (real, RDF/XML)" if "HPO, first terms (real, RDF/XML)" in results else "synthetic FoodOn-like 4.1k classes"
+    goal_case = "HPO, first terms (real, RDF/XML)"
+    if goal_case not in results:
+        goal_case = "synthetic FoodOn-like 4.1k classes"
     mid_p, mid_b = results[goal_case]
+    speedup = mid_b["seconds"] / mid_p["seconds"]
     goals = [
-        (f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)", mid_p["seconds"] < 0.5),
-        (f"at least 10x faster than the baseline ({mid_b['seconds'] / mid_p['seconds']:.1f}x)", mid_b["seconds"] / mid_p["seconds"] >= 10),
+        (f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)",
+         mid_p["seconds"] < 0.5),
+        (f"at least 10x faster than the baseline ({speedup:.1f}x)", speedup >= 10),
     ]
     if not args.quick:
         big_p, big_b = results["synthetic 50k classes (RDF/XML)"]
@@ -173,7 +184,8 @@ def main(argv=None) -> int:
             (f"under 2 GB peak memory ({big_p['peak_mb']:.0f} MB)", big_p["peak_mb"] < 2048),
         ]
         if "seconds" in big_b:
-            print(f"\n500k baseline: {big_b['seconds']:.1f} s, {big_b['peak_mb']:.0f} MB; ratio {big_b['seconds'] / big_p['seconds']:.1f}x")
+            print(f"\n500k baseline: {big_b['seconds']:.1f} s, {big_b['peak_mb']:.0f} MB; "
+                  f"ratio {big_b['seconds'] / big_p['seconds']:.1f}x")
     return report(goals)
 
 

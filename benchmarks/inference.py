@@ -22,6 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from goals import report  # noqa: E402
+
 sys.path.insert(0, str(ROOT))
 
 from werkzeug.serving import WSGIRequestHandler, make_server  # noqa: E402
@@ -41,7 +42,8 @@ def load_cases() -> list[dict]:
         cases = [
             {"task": t, "ingredients": i, "tool": "whisk", "container": "salad bowl"}
             for t in ("mixing", "stirring", "beating", "whisking", "folding")
-            for i in (["milk"], ["flour"], ["butter"], ["milk", "flour"], ["milk", "butter"], ["flour", "butter"], ["milk", "flour", "butter"])
+            for i in (["milk"], ["flour"], ["butter"], ["milk", "flour"], ["milk", "butter"], ["flour", "butter"],
+                      ["milk", "flour", "butter"])
         ]
     return [
         {**{k: c[k] for k in ("task", "ingredients", "tool", "container")},
@@ -74,7 +76,7 @@ def bench_in_process(engine, cases, rounds) -> tuple[list[float], int]:
             t0 = time.perf_counter()
             engine.infer(InferenceRequest.from_json(body))
             samples.append(time.perf_counter() - t0)
-    for case, body in zip(cases, requests):
+    for case, body in zip(cases, requests, strict=True):
         motions = [m["name"] for m in engine.infer(InferenceRequest.from_json(body))["motions"]]
         right += case["_expected"] is None or motions == case["_expected"]
     return samples, right
@@ -135,7 +137,8 @@ def bench_baseline(engine, cases) -> tuple[list[float], int, list[str]]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=200, help="passes over the cases for the fast path")
-    parser.add_argument("--baseline-cases", type=int, default=None, help="how many cases the baseline runs (default all)")
+    parser.add_argument("--baseline-cases", type=int, default=None,
+                        help="how many cases the baseline runs (default all)")
     args = parser.parse_args(argv)
 
     cases = load_cases()
@@ -154,7 +157,8 @@ def main(argv=None) -> int:
     ]
     print(f"\n{'':32}{'n':>7}{'p50':>14}{'p99':>14}{'mean':>14}")
     for name, samples in rows:
-        print(f"{name:32}{len(samples):>7}{fmt(percentile(samples, 50))}{fmt(percentile(samples, 99))}{fmt(statistics.fmean(samples))}")
+        print(f"{name:32}{len(samples):>7}{fmt(percentile(samples, 50))}{fmt(percentile(samples, 99))}"
+              f"{fmt(statistics.fmean(samples))}")
     ratio = percentile(base, 50) / percentile(fast, 50)
     ratio_api = percentile(base, 50) / percentile(api, 50)
     print(f"\nspeed-up p50, in-process: {ratio:,.0f}x   over HTTP: {ratio_api:,.0f}x")

@@ -45,17 +45,21 @@ request = function()
   return wrk.format("POST", "/api/infer", {["Content-Type"] = "application/json"}, bodies[i])
 end
 done = function(summary, latency, requests)
-  io.write(string.format("JSON {\\"requests\\": %%d, \\"errors\\": %%d, \\"status\\": %%d, \\"p50\\": %%f, \\"p90\\": %%f, \\"p99\\": %%f, \\"mean\\": %%f, \\"seconds\\": %%f}\\n",
-    summary.requests, summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout,
-    summary.errors.status, latency:percentile(50), latency:percentile(90), latency:percentile(99), latency.mean, summary.duration / 1e6))
+  local errors = summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout
+  io.write(string.format("JSON {\\"requests\\": %%d, \\"errors\\": %%d, \\"status\\": %%d, " ..
+    "\\"p50\\": %%f, \\"p90\\": %%f, \\"p99\\": %%f, \\"mean\\": %%f, \\"seconds\\": %%f}\\n",
+    summary.requests, errors, summary.errors.status,
+    latency:percentile(50), latency:percentile(90), latency:percentile(99), latency.mean, summary.duration / 1e6))
 end
 """
 
 GET_SCRIPT = """
 done = function(summary, latency, requests)
-  io.write(string.format("JSON {\\"requests\\": %d, \\"errors\\": %d, \\"status\\": %d, \\"p50\\": %f, \\"p90\\": %f, \\"p99\\": %f, \\"mean\\": %f, \\"seconds\\": %f}\\n",
-    summary.requests, summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout,
-    summary.errors.status, latency:percentile(50), latency:percentile(90), latency:percentile(99), latency.mean, summary.duration / 1e6))
+  local errors = summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout
+  io.write(string.format("JSON {\\"requests\\": %d, \\"errors\\": %d, \\"status\\": %d, " ..
+    "\\"p50\\": %f, \\"p90\\": %f, \\"p99\\": %f, \\"mean\\": %f, \\"seconds\\": %f}\\n",
+    summary.requests, errors, summary.errors.status,
+    latency:percentile(50), latency:percentile(90), latency:percentile(99), latency.mean, summary.duration / 1e6))
 end
 """
 
@@ -90,7 +94,8 @@ def wrk(port: int, path: str, script: str, *, duration: int, connections: int, t
         f.write(script)
     try:
         done = subprocess.run(["wrk", "-t", str(threads), "-c", str(connections), "-d", f"{duration}s", "--latency",
-                               "-s", f.name, f"http://127.0.0.1:{port}{path}"], capture_output=True, text=True, timeout=duration + 60)
+                               "-s", f.name, f"http://127.0.0.1:{port}{path}"],
+                              capture_output=True, text=True, timeout=duration + 60)
     finally:
         os.unlink(f.name)
     match = re.search(r"^JSON (\{.*\})$", done.stdout, re.M)
@@ -163,13 +168,16 @@ def main(argv=None) -> int:
     try:
         bodies = [json.dumps(b) for b in INFER]
         rows = []
-        for name, path, post in (("POST /api/infer", "/api/infer", True), ("GET /api/ontologies/mixing/graph", "/api/ontologies/mixing/graph", False),
-                                 ("GET /api/ontologies/mixing/search?q=whi", "/api/ontologies/mixing/search?q=whi", False)):
+        for name, path, post in (("POST /api/infer", "/api/infer", True),
+                                 ("GET /api/ontologies/mixing/graph", "/api/ontologies/mixing/graph", False),
+                                 ("GET /api/ontologies/mixing/search?q=whi", "/api/ontologies/mixing/search?q=whi",
+                                  False)):
             if use_wrk:
                 script = WRK_SCRIPT % ("{" + ", ".join(json.dumps(b) for b in bodies) + "}") if post else GET_SCRIPT
                 result = wrk(port, path, script, duration=args.duration, connections=args.connections, threads=2)
             else:
-                result = python_client(port, path, [b.encode() for b in bodies] if post else None, duration=args.duration, connections=args.connections)
+                result = python_client(port, path, [b.encode() for b in bodies] if post else None,
+                                       duration=args.duration, connections=args.connections)
             rows.append((name, result))
     finally:
         os.killpg(proc.pid, signal.SIGTERM)

@@ -21,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from goals import report  # noqa: E402
+
 sys.path.insert(0, str(ROOT))
 
 import mixing_kb  # noqa: E402
@@ -89,7 +90,8 @@ def main() -> int:
     settings = Settings()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; {repeats} run(s) per case, median")
     print(f"settings: {settings.substeps} physics steps of {settings.timestep * 1000:.2f} ms per waypoint, "
-          f"IK {settings.ik_iterations} iterations, density {'default' if settings.density is None else settings.density}\n")
+          f"IK {settings.ik_iterations} iterations, "
+          f"density {'default' if settings.density is None else settings.density}\n")
     header = (f"{'task':6} {'ingredients':12} {'tool':13} {'container':11} {'motions':28} {'wayp.':>6} {'sim s':>6} "
               f"{'wall s':>7} {'worst':>6} {'cpu s':>6} {'RTF':>5} {'err mean':>9} {'err max':>8} {'contacts':>8}")
     print(header)
@@ -102,19 +104,22 @@ def main() -> int:
         motions = "+".join(x.removesuffix("Motion") for x in row["motions"]) + (" (forced)" if row is forced else "")
         print(f"{task:6} {'+'.join(ingredients):12} {tool:13} {container:11} {motions:28} {m['waypoints']:6d} "
               f"{m['sim_time_s']:6.2f} {row['wall']:7.2f} {row['worst']:6.2f} {row['cpu']:6.2f} "
-              f"{m['sim_time_s'] / row['wall']:5.1f} {m['tracking_error_mm']['mean']:8.3f}  {m['tracking_error_mm']['max']:7.3f} "
+              f"{m['sim_time_s'] / row['wall']:5.1f} "
+              f"{m['tracking_error_mm']['mean']:8.3f}  {m['tracking_error_mm']['max']:7.3f} "
               f"{m['tool_container_contacts']:8d}")
     if not args.quick:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
             queued = through_queue(CASES[2], Path(tmp))
-        print(f"\nthrough the job queue (spawned worker, scene, plan, files written): {queued:.2f} s for {CASES[2][2]} in the {CASES[2][3]}")
+        print(f"\nthrough the job queue (spawned worker, scene, plan, files written): {queued:.2f} s "
+              f"for {CASES[2][2]} in the {CASES[2][3]}")
     worst = max(r["worst"] for r in rows)
     error = max(r["metrics"]["tracking_error_mm"]["max"] for r in rows)
     contacts = sum(r["metrics"]["tool_container_contacts"] for r in rows)
     return report([
-        (f"every plan completes, every phase ok ({sum(r['phases_ok'] for r in rows)}/{len(rows)})", all(r["phases_ok"] for r in rows)),
+        (f"every plan completes, every phase ok ({sum(r['phases_ok'] for r in rows)}/{len(rows)})",
+         all(r["phases_ok"] for r in rows)),
         (f"a full plan in under {GOAL_WALL_S:g} s wall time (slowest run {worst:.2f} s)", worst < GOAL_WALL_S),
         (f"max tracking error at most {GOAL_ERROR_MM:g} mm (worst {error:.3f} mm)", error <= GOAL_ERROR_MM),
         (f"zero tool-container contacts for feasible motions ({contacts})", contacts == 0),

@@ -15,12 +15,13 @@ from pathlib import Path
 
 from rdflib import BNode, Graph, Literal, Namespace, URIRef
 from rdflib.collection import Collection
-from rdflib.namespace import DCTERMS, OWL, RDF, RDFS
+from rdflib.namespace import DCTERMS, RDF, RDFS
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "src" / "mixing.ttl"
 RULES = HERE / "src" / "rules.swrl"
-TARGET = HERE.parent / "mixing_kb" / "ontology" / "mixing.owl"  # shipped in the package; ontology/mixing.owl links to it
+# shipped in the package; ontology/mixing.owl links to it
+TARGET = HERE.parent / "mixing_kb" / "ontology" / "mixing.owl"
 
 MIX = Namespace("http://www.ease-crc.org/ont/mixing#")
 SWRL = Namespace("http://www.w3.org/2003/11/swrl#")

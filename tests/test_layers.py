@@ -166,7 +166,8 @@ def toy(tmp_path) -> Path:
     files = {
         "__init__.py": "from .x import f\n",
         "x.py": "from . import y\n\ndef f():\n    from .lazy import g\n    return g\n",
-        "y.py": "import os\nfrom .x import f\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .sub import deep\n",
+        "y.py": "import os\nfrom .x import f\nfrom typing import TYPE_CHECKING\n"
+                "if TYPE_CHECKING:\n    from .sub import deep\n",
         "lazy.py": "from .x import f\n\ng = 1\n",
         "sub/__init__.py": "",
         "sub/deep.py": "from .. import y\nfrom ..sub import deep as self_again\nimport flask.json\n",

@@ -36,7 +36,8 @@ def source_files() -> set[str]:
     files = set()
     for path in PACKAGE.rglob("*"):
         relative = path.relative_to(ROOT)
-        if path.is_file() and "__pycache__" not in relative.parts and relative.parts[:3] != ("mixing_kb", "web", "vendor"):
+        copied = relative.parts[:3] == ("mixing_kb", "web", "vendor")
+        if path.is_file() and "__pycache__" not in relative.parts and not copied:
             files.add(relative.as_posix())
     return files
 
@@ -118,7 +119,8 @@ def test_the_wheel_carries_every_static_file(wheel_names):
 def test_the_wheel_carries_vis_network_and_its_licences_as_npm_installed_them(wheel):
     with zipfile.ZipFile(wheel) as zf:
         for name in VENDOR:
-            assert zf.read(f"mixing_kb/web/vendor/vis-network/{name}") == (ROOT / "node_modules" / "vis-network" / name).read_bytes()
+            installed = ROOT / "node_modules" / "vis-network" / name
+            assert zf.read(f"mixing_kb/web/vendor/vis-network/{name}") == installed.read_bytes()
         vendored = {n for n in zf.namelist() if n.startswith("mixing_kb/web/vendor/")}
     assert vendored == {f"mixing_kb/web/vendor/vis-network/{name}" for name in VENDOR}
 
@@ -143,7 +145,7 @@ def test_the_venv_imports_mixing_kb_from_its_own_site_packages(venv):
 
 
 def documented_stir_milk() -> tuple[str, str, str]:
-    """From the ontology's sources, not the engine: milk's ingredient type, and the stirring rule for it and its motion."""
+    """From the ontology's sources, not the engine: milk's ingredient type, its stirring rule and that rule's motion."""
     graph = rdflib.Graph().parse(ROOT / "ontology" / "src" / "mixing.ttl")
     (milk,) = graph.subjects(SKOS.altLabel, rdflib.Literal("milk", lang="en"))
     (kind,) = (str(parent).rsplit("#", 1)[-1] for parent in graph.objects(milk, rdflib.RDFS.subClassOf))
@@ -161,8 +163,8 @@ def documented_stir_milk() -> tuple[str, str, str]:
 def test_the_installed_flask_cli_infers(venv, tmp_path):
     kind, rule, motion = documented_stir_milk()
     # python -m flask: with the inherited site-packages the venv has no flask script of its own
-    out = run(venv.bin("python"), "-m", "flask", "--app", "mixing_kb.web", "infer", "--task", "stir", "--ingredient", "milk",
-              "--tool", "wooden spoon", "--container", "pot", "--json",
+    out = run(venv.bin("python"), "-m", "flask", "--app", "mixing_kb.web", "infer", "--task", "stir",
+              "--ingredient", "milk", "--tool", "wooden spoon", "--container", "pot", "--json",
               cwd=venv.empty, env=clean_env(MIXING_INSTANCE_PATH=str(tmp_path / "instance")))
     result = json.loads(out)
     assert (result["signature"], result["rule"]["name"]) == ([kind], rule)

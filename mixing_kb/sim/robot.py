@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import pybullet
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
+
+# joint positions, positions and quaternions, as the planner's numpy arrays or as plain sequences
+Vector = Sequence[float] | np.ndarray
 
 ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
 FINGER_JOINTS = (9, 10)
@@ -38,16 +41,16 @@ class Kinematics:
         self.q = np.array(REST, dtype=float)
         self.set(self.q)
 
-    def set(self, q: Sequence[float]) -> None:
+    def set(self, q: Vector) -> None:
         """Start the next solution from joint positions q."""
         self.q = np.array(q, dtype=float)
-        for j, v in zip(ARM_JOINTS, self.q):
+        for j, v in zip(ARM_JOINTS, self.q, strict=True):
             self.client.resetJointState(self.id, j, v)
 
     def position(self) -> np.ndarray:
         return np.array(self.client.getLinkState(self.id, GRASP_LINK, computeForwardKinematics=True)[4])
 
-    def solve(self, position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+    def solve(self, position: Vector, orientation: Vector) -> np.ndarray:
         """Joint positions that put the grasp point at position with orientation, near the previous answer."""
         # the damped least squares without null-space arrays is the precise one (0.03 mm against 0.8 mm);
         # starting each solution from the last keeps the redundant elbow where it was
@@ -91,9 +94,9 @@ class Panda:
         self._fingers = FINGER_OPEN
         self.reset(REST)
 
-    def reset(self, q: Sequence[float]) -> None:
+    def reset(self, q: Vector) -> None:
         """Put the arm at joint positions q at once, fingers open, and hold it there."""
-        for j, v in zip(ARM_JOINTS, q):
+        for j, v in zip(ARM_JOINTS, q, strict=True):
             self.client.resetJointState(self.id, j, v)
         for j in FINGER_JOINTS:
             self.client.resetJointState(self.id, j, self._fingers)
@@ -105,11 +108,11 @@ class Panda:
         """The arm's seven joint positions."""
         return np.array([s[0] for s in self.client.getJointStates(self.id, ARM_JOINTS)])
 
-    def ik(self, position: Sequence[float], orientation: Sequence[float] = DOWN) -> np.ndarray:
+    def ik(self, position: Vector, orientation: Vector = DOWN) -> np.ndarray:
         """Joint positions that put the grasp point at position with orientation, near the last ones asked for."""
         return np.clip(self.kinematics.solve(position, orientation), self.lower, self.upper)
 
-    def command(self, q: Sequence[float], velocity: Sequence[float] | None = None) -> None:
+    def command(self, q: Vector, velocity: Vector | None = None) -> None:
         """Drive the arm's joints towards q (with a feed-forward joint velocity when given)."""
         n = len(ARM_JOINTS)
         self.client.setJointMotorControlArray(

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 import struct
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
+from itertools import pairwise
 
 import numpy as np
 import pybullet
@@ -29,7 +30,8 @@ TOOL_STAND_AT = (-0.05, -0.32)
 # a tool's head: its share of the tool's length, and its outline from the tip (0) up to the handle (1)
 # as a fraction of the tool's half-widths, so the head never leaves the tool's x × y footprint
 HEADS = {
-    "whisk": (0.40, ((0.0, 0.35), (0.06, 0.72), (0.18, 0.95), (0.32, 1.0), (0.5, 0.9), (0.7, 0.62), (0.88, 0.3), (1.0, 0.12))),
+    "whisk": (0.40, ((0.0, 0.35), (0.06, 0.72), (0.18, 0.95), (0.32, 1.0), (0.5, 0.9), (0.7, 0.62), (0.88, 0.3),
+                     (1.0, 0.12))),
     "spoon": (0.28, ((0.0, 0.45), (0.12, 0.85), (0.35, 1.0), (0.65, 0.85), (0.88, 0.4), (1.0, 0.18))),
     "fork": (0.35, ((0.0, 0.8), (0.3, 1.0), (0.8, 0.95), (1.0, 0.3))),
     "mixer": (0.45, ((0.0, 0.7), (0.15, 1.0), (0.75, 1.0), (1.0, 0.85))),
@@ -37,7 +39,8 @@ HEADS = {
 HANDLE_RADIUS = 0.011
 COLOURS = {
     "table": (0.82, 0.74, 0.62, 1), "container": (0.55, 0.62, 0.7, 1), "floor": (0.45, 0.52, 0.6, 1),
-    "head": (0.85, 0.55, 0.25, 1), "wire": (0.78, 0.8, 0.84, 1), "handle": (0.35, 0.25, 0.18, 1), "stand": (0.3, 0.3, 0.3, 1),
+    "head": (0.85, 0.55, 0.25, 1), "wire": (0.78, 0.8, 0.84, 1), "handle": (0.35, 0.25, 0.18, 1),
+    "stand": (0.3, 0.3, 0.3, 1),
 }
 
 
@@ -99,7 +102,7 @@ class Scene:
         self.tool = self._tool(tuple(tool), head_kind(tool_name))
         self.robot = Panda(c, ROBOT_BASE, **(robot_options or {}))
         # the tool waits in a stand (a fixed constraint) until the gripper takes it
-        self.stand = self._hold(self.tool.id, self.tool_stand_pose())
+        self.stand: int | None = self._hold(self.tool.id, self.tool_stand_pose())
         self.fixture: int | None = None
 
     # ---- building
@@ -111,7 +114,7 @@ class Scene:
             pybullet.GEOM_MESH, vertices=vertices.tolist(), indices=indices, normals=normals.tolist(), rgbaColor=colour,
         )
 
-    def _container(self, dims: tuple[float, float, float]) -> ContainerBody:
+    def _container(self, dims: Sequence[float]) -> ContainerBody:
         c = self.client
         ax, ay, height = dims[0] / 2, dims[1] / 2, dims[2]
         ia, ib = ax - WALL, ay - WALL
@@ -119,7 +122,7 @@ class Scene:
         theta = np.linspace(0, 2 * np.pi, n + 1)
         # the inner face of each wall box lies on the chord between two points of the inner ellipse
         boxes, positions, orientations = [], [], []
-        for t0, t1 in zip(theta[:-1], theta[1:]):
+        for t0, t1 in pairwise(theta):
             p0 = np.array([ia * math.cos(t0), ib * math.sin(t0)])
             p1 = np.array([ia * math.cos(t1), ib * math.sin(t1)])
             chord = p1 - p0
@@ -134,7 +137,8 @@ class Scene:
         # createCollisionShapeArray keeps only the first 16 shapes (silently): the wall is split over links
         walls = [
             c.createCollisionShapeArray(
-                [pybullet.GEOM_BOX] * len(boxes[i:i + WALL_BOXES_PER_LINK]), halfExtents=boxes[i:i + WALL_BOXES_PER_LINK],
+                [pybullet.GEOM_BOX] * len(boxes[i:i + WALL_BOXES_PER_LINK]),
+                halfExtents=boxes[i:i + WALL_BOXES_PER_LINK],
                 collisionFramePositions=positions[i:i + WALL_BOXES_PER_LINK],
                 collisionFrameOrientations=orientations[i:i + WALL_BOXES_PER_LINK],
             )
@@ -144,7 +148,8 @@ class Scene:
         floor_pts = np.array([[ax * math.cos(t), ay * math.sin(t), z] for z in (0.0, WALL) for t in ring])
         floor = c.createCollisionShape(pybullet.GEOM_MESH, vertices=_inside_margin(floor_pts).tolist())
         wall_visual = self._mesh(*_tube(ax, ay, ia, ib, height), COLOURS["container"])
-        floor_visual = self._mesh(*_ellipsoid_stack([(0.0, 1.0), (1.0, 1.0)], ia, ib, WALL * 1.01, closed=True), COLOURS["floor"])
+        floor_visual = self._mesh(*_ellipsoid_stack([(0.0, 1.0), (1.0, 1.0)], ia, ib, WALL * 1.01, closed=True),
+                                  COLOURS["floor"])
         x, y = CONTAINER_AT
         k = len(walls)
         # a link without a visual shape is drawn as its collision boxes: the others get a speck inside the wall
@@ -153,8 +158,10 @@ class Scene:
         body = c.createMultiBody(
             baseMass=0.2, baseCollisionShapeIndex=floor, baseVisualShapeIndex=floor_visual,
             basePosition=[x, y, TABLE_TOP],
-            linkMasses=[0.6 / k] * k, linkCollisionShapeIndices=walls, linkVisualShapeIndices=[wall_visual] + [speck] * (k - 1),
-            linkPositions=[[0, 0, 0]] * k, linkOrientations=[[0, 0, 0, 1]] * k, linkInertialFramePositions=[[0, 0, 0]] * k,
+            linkMasses=[0.6 / k] * k, linkCollisionShapeIndices=walls,
+            linkVisualShapeIndices=[wall_visual] + [speck] * (k - 1),
+            linkPositions=[[0, 0, 0]] * k, linkOrientations=[[0, 0, 0, 1]] * k,
+            linkInertialFramePositions=[[0, 0, 0]] * k,
             linkInertialFrameOrientations=[[0, 0, 0, 1]] * k, linkParentIndices=[0] * k,
             linkJointTypes=[pybullet.JOINT_FIXED] * k, linkJointAxis=[[0, 0, 1]] * k,
         )
@@ -163,7 +170,7 @@ class Scene:
             c.changeDynamics(body, link, lateralFriction=0.8)
         return ContainerBody(body, (x, y), (ia, ib), TABLE_TOP + WALL, TABLE_TOP + height, n)
 
-    def _tool(self, dims: tuple[float, float, float], kind: str) -> ToolBody:
+    def _tool(self, dims: Sequence[float], kind: str) -> ToolBody:
         c = self.client
         ax, ay, length = dims[0] / 2, dims[1] / 2, dims[2]
         share, outline = HEADS[kind]
@@ -180,7 +187,8 @@ class Scene:
         else:
             head_visual = self._mesh(verts, indices, COLOURS["head"])
         handle_collision = c.createCollisionShape(pybullet.GEOM_CYLINDER, radius=handle_r, height=handle_h)
-        handle_visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=handle_r, length=handle_h, rgbaColor=COLOURS["handle"])
+        handle_visual = c.createVisualShape(pybullet.GEOM_CYLINDER, radius=handle_r, length=handle_h,
+                                            rgbaColor=COLOURS["handle"])
         body = c.createMultiBody(
             baseMass=0.08, baseCollisionShapeIndex=head_collision, baseVisualShapeIndex=head_visual,
             basePosition=[0, 0, 5],
@@ -195,7 +203,8 @@ class Scene:
         """A fixed constraint that keeps body's base at pose in the world."""
         self.client.resetBasePositionAndOrientation(body, list(pose[0]), list(pose[1]))
         cid = self.client.createConstraint(
-            body, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], list(pose[0]), childFrameOrientation=list(pose[1]),
+            body, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], list(pose[0]),
+            childFrameOrientation=list(pose[1]),
         )
         self.client.changeConstraint(cid, maxForce=2000)
         return cid
@@ -286,7 +295,7 @@ class Scene:
         if self.client._client >= 0:
             self.client.disconnect()
 
-    def __enter__(self) -> "Scene":
+    def __enter__(self) -> Scene:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -340,7 +349,8 @@ def _ellipsoid_stack(outline, ax: float, ay: float, height: float, *, closed: bo
     return verts, indices
 
 
-def _wires(outline, ax: float, ay: float, height: float, loops: int = 5, thickness: float = 0.0015) -> tuple[np.ndarray, list[int]]:
+def _wires(outline, ax: float, ay: float, height: float, loops: int = 5,
+           thickness: float = 0.0015) -> tuple[np.ndarray, list[int]]:
     """Vertices and triangles of a whisk's wire loops: thin square tubes along the outline through the axis."""
     f = np.linspace(0.0, 1.0, 24)
     scale = np.interp(f, [o[0] for o in outline], [o[1] for o in outline])
@@ -351,7 +361,7 @@ def _wires(outline, ax: float, ay: float, height: float, loops: int = 5, thickne
         # down one side, across the bottom and up the other: one loop through the axis at angle phi
         side = np.column_stack([scale * ax * math.cos(phi), scale * ay * math.sin(phi), f * height])
         path = np.vstack([side[::-1], side * np.array([-1, -1, 1])])
-        for a, b in zip(path[:-1], path[1:]):
+        for a, b in pairwise(path):
             d = b - a
             d /= max(np.linalg.norm(d), 1e-9)
             u = np.cross(d, [math.sin(phi), -math.cos(phi), 0.0])

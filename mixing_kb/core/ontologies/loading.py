@@ -17,6 +17,7 @@ import xml.parsers.expat
 from dataclasses import dataclass, field
 from pathlib import PurePosixPath
 from types import MappingProxyType
+from typing import Literal
 
 import numpy as np
 import pyhornedowl
@@ -60,7 +61,7 @@ _RDF_FORMATS = {
     "jsonld": ox.RdfFormat.JSON_LD,
     "trig": ox.RdfFormat.TRIG,
 }
-_HORNED = {"owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
+_HORNED: dict[str, Literal["owx", "ofn", "omn", "obo"]] = {"owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
 _FAMILY = {
     "rdfxml": ("rdfxml", "owlxml"),
     "owlxml": ("owlxml", "rdfxml"),
@@ -175,7 +176,8 @@ def _refuse_non_text(data: bytes) -> None:
     head = data[:_HEAD]
     for magic, what in _MAGIC.items():
         if head.startswith(magic):
-            raise UnsupportedFormatError(f"The file is {what}, not an ontology; unpack it and upload the ontology file.")
+            raise UnsupportedFormatError(
+                f"The file is {what}, not an ontology; unpack it and upload the ontology file.")
     half, odd, even = len(head) // 2, head[1::2].count(0), head[0::2].count(0)
     ascii_in_utf16 = half > 4 and (odd > 0.4 * half > 8 * even or even > 0.4 * half > 8 * odd)
     if head.startswith((b"\xff\xfe", b"\xfe\xff")) or ascii_in_utf16:
@@ -224,10 +226,14 @@ _COMMENT_LINES = re.compile(rb"(?:[ \t\r\n]+|#[^\n]*\n?)*")
 _XML_START = re.compile(r"<(?:\?xml|!--|!DOCTYPE|[A-Za-z_][\w.-]*(?::[A-Za-z_][\w.-]*)?(?:\s|/?>))", re.I)
 _OFN = re.compile(r"^[ \t]*(?:Prefix|Ontology)\s*\(", re.M)
 _OMN = re.compile(
-    r"^[ \t]*(?:Prefix|Ontology|Class|ObjectProperty|DataProperty|AnnotationProperty|Individual|Datatype):(?:\s|$)", re.M
+    r"^[ \t]*(?:Prefix|Ontology|Class|ObjectProperty|DataProperty|AnnotationProperty|Individual|Datatype)"
+    r":(?:\s|$)", re.M
 )
 # OBO's header tags are lower case ("format-version: 1.2"), Manchester's keywords capitalised.
-_OBO = re.compile(r"^(?:format-version|data-version|ontology|default-namespace|subsetdef|synonymtypedef|idspace):[ \t]|^\[Term\]\s*$", re.M)
+_OBO = re.compile(
+    r"^(?:format-version|data-version|ontology|default-namespace|subsetdef|synonymtypedef|idspace):[ \t]|^\[Term\]\s*$",
+    re.M,
+)
 _TURTLE = re.compile(r"^[ \t]*(?:@prefix|@base)\b|^[ \t]*(?:PREFIX|BASE)\s", re.M | re.I)
 _N3 = re.compile(r"=>|<=|@forAll|@forSome|@keywords")
 _TRIG = re.compile(r"^[ \t]*(?:GRAPH\s+)?(?:<[^>\s]*>|[\w.-]*:[\w.-]*|_:\S+)?\s*\{", re.M | re.I)
@@ -240,7 +246,8 @@ def _sniff(data: bytes) -> str | None:
     """The syntax the first kilobytes of the file look like, or None."""
     if data.startswith(_BOM):
         data = data[len(_BOM):]
-    start = _COMMENT_LINES.match(data, 0, 256 * 1024).end()
+    skipped = _COMMENT_LINES.match(data, 0, 256 * 1024)  # matches always, if only the empty string
+    start = skipped.end() if skipped else 0
     text = data[start:start + _HEAD].decode("utf-8", "replace")
     if _NTRIPLES.match(text):
         return "ntriples"
@@ -602,7 +609,7 @@ def _too_deep(fmt: str, line: int | None = None, *, limit: int = MAX_NESTING) ->
 
 _STRINGS = re.compile(rb'"(?:[^"\\]++|\\.)*+"')
 _STRINGS_IRIS_COMMENTS = re.compile(rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|#[^\n]*+')
-_BRACKETS = {b"()": bytes(b for b in range(256) if b not in b"()"), b"{}[]": bytes(b for b in range(256) if b not in b"{}[]")}
+_BRACKETS = {kept: bytes(b for b in range(256) if b not in kept) for kept in (b"()", b"{}[]")}
 _STEP = np.zeros(256, dtype=np.int8)
 _STEP[list(b"({[")] = 1
 _STEP[list(b")}]")] = -1
@@ -616,7 +623,9 @@ def _bracket_depth(data: bytes, brackets: bytes, strip: re.Pattern = _STRINGS_IR
     return int(np.cumsum(_STEP[np.frombuffer(only, dtype=np.uint8)], dtype=np.int32).max())
 
 
-_OMN_TOKENS = re.compile(rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|[(),]|\b(?:some|only|min|max|exactly|and|or)\b|[A-Za-z]+:(?=\s)')
+_OMN_TOKENS = re.compile(
+    rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|[(),]|\b(?:some|only|min|max|exactly|and|or)\b|[A-Za-z]+:(?=\s)'
+)
 
 
 def _manchester_depth(data: bytes) -> int:
@@ -747,7 +756,8 @@ def _check_general_axioms(text: str) -> None:
             fields = {"line": start}
         detail = error.message.split(": ", 1)[-1] if ": " in error.message else error.message
         if "undefined prefix" in str(exc):
-            detail = "it uses a prefixed name, and this block is read without the file's prefixes; write full IRIs there."
+            detail = ("it uses a prefixed name, and this block is read without the file's prefixes; "
+                      "write full IRIs there.")
         raise OntologyParseError(
             f"The Manchester syntax file's '# General axioms' block (from line {start}) does not parse as "
             f"functional-syntax axioms, at line {fields['line']}: {detail}",
@@ -837,7 +847,8 @@ def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str], *, lan
     ontology_iri = None
     imports: list[str] = []
     for t in triples:
-        if ontology_iri is None and t.predicate == _RDF_TYPE and t.object == _OWL_ONTOLOGY and isinstance(t.subject, ox.NamedNode):
+        if (ontology_iri is None and t.predicate == _RDF_TYPE and t.object == _OWL_ONTOLOGY
+                and isinstance(t.subject, ox.NamedNode)):
             ontology_iri = t.subject.value
         elif t.predicate == _OWL_IMPORTS and isinstance(t.object, ox.NamedNode):
             imports.append(t.object.value)

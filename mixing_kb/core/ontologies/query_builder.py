@@ -51,7 +51,7 @@ class QueryBuilder:
     def subjects(self, *, q: str = "", limit: int = MAX_SUGGESTIONS) -> list[dict]:
         """Named classes that have at least one outgoing edge, filtered by a label prefix or word."""
         q = q.casefold().strip()
-        out = []
+        out: list[dict[str, str | None]] = []
         for node in self.graph.classes():
             if not self.graph.out_edges.get(node.id):
                 continue
@@ -59,7 +59,7 @@ class QueryBuilder:
             if q and not (label.startswith(q) or f" {q}" in f" {label}"):
                 continue
             out.append({"id": node.id, "label": node.label, "kind": node.kind, "group": node.group, "iri": node.iri})
-        out.sort(key=lambda d: (d["label"].casefold(), d["id"]))
+        out.sort(key=lambda d: (str(d["label"]).casefold(), str(d["id"])))
         return out[:limit]
 
     def predicates(self, subject: str) -> list[dict]:
@@ -151,9 +151,11 @@ class QueryBuilder:
         if len(triples) > MAX_TRIPLES:
             raise RequestError(f"At most {MAX_TRIPLES} triples at once.", field="triples")
         chosen = []
+        keys = ("subject", "predicate", "object")
         for t in triples:
-            if not isinstance(t, dict) or not all(isinstance(t.get(k), str) for k in ("subject", "predicate", "object")):
-                raise RequestError("Each triple must be an object with string subject, predicate and object.", field="triples")
+            if not isinstance(t, dict) or not all(isinstance(t.get(k), str) for k in keys):
+                raise RequestError("Each triple must be an object with string subject, predicate and object.",
+                                   field="triples")
             chosen.append(self._edge_of(_Triple(t["subject"], t["predicate"], t["object"])))
         hierarchy = [e for e in chosen if self._is_hierarchy(e)]
         views = []
@@ -170,6 +172,8 @@ class QueryBuilder:
             target = self.graph.nodes[root.target]
             predicate = predicate_of(root)
             # A value restriction's label already ends with the value ("d value 0.12").
-            title = f"{source} {predicate}" if predicate.endswith(f" {target.label}") else f"{source} {predicate} {target.label}"
+            title = f"{source} {predicate}"
+            if not predicate.endswith(f" {target.label}"):
+                title += f" {target.label}"
             views.append(self._view("expression", title, self._subtree(root)))
         return views

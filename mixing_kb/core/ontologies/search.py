@@ -40,7 +40,7 @@ class ClassIndex:
             return []
         seen: set[int] = set()
         ranked: list[tuple[tuple, int, float, str]] = []
-        for i, (label, local) in enumerate(zip(self.folded, self.local)):
+        for i, (label, local) in enumerate(zip(self.folded, self.local, strict=True)):
             if label == q or local == q:
                 ranked.append(((0, len(label), label), i, 100.0, "exact"))
             elif label.startswith(q) or local.startswith(q):

@@ -31,11 +31,13 @@ def _restriction(rng: random.Random, n: int, props: int, depth: int = 0) -> str:
     if roll < 0.75:
         card = rng.choice(_CARD)
         return (f'<owl:Restriction><owl:onProperty rdf:resource="{BASE}{prop}"/>'
-                f'<owl:{card} rdf:datatype="http://www.w3.org/2001/XMLSchema#nonNegativeInteger">{rng.randint(0, 4)}</owl:{card}>'
+                f'<owl:{card} rdf:datatype="http://www.w3.org/2001/XMLSchema#nonNegativeInteger">'
+                f'{rng.randint(0, 4)}</owl:{card}>'
                 f'<owl:onClass rdf:resource="{BASE}C{rng.randrange(n)}"/></owl:Restriction>')
     if roll < 0.85:
         return (f'<owl:Restriction><owl:onProperty rdf:resource="{BASE}d{rng.randrange(8)}"/>'
-                f'<owl:hasValue rdf:datatype="http://www.w3.org/2001/XMLSchema#decimal">{rng.randint(0, 999) / 10}</owl:hasValue></owl:Restriction>')
+                f'<owl:hasValue rdf:datatype="http://www.w3.org/2001/XMLSchema#decimal">{rng.randint(0, 999) / 10}'
+                '</owl:hasValue></owl:Restriction>')
     # A restriction whose filler is itself an expression: nesting.
     inner = _expression(rng, n, props, depth + 1)
     return (f'<owl:Restriction><owl:onProperty rdf:resource="{BASE}{prop}"/>'
@@ -73,7 +75,8 @@ def generate(classes: int, *, seed: int = 0, properties: int = 50, expressions_p
         f'<owl:Ontology rdf:about="{BASE[:-1]}"/>\n'
     ]
     for p in range(properties):
-        out.append(f'<owl:ObjectProperty rdf:about="{BASE}p{p}"><rdfs:label xml:lang="en">property {p}</rdfs:label></owl:ObjectProperty>\n')
+        out.append(f'<owl:ObjectProperty rdf:about="{BASE}p{p}">'
+                   f'<rdfs:label xml:lang="en">property {p}</rdfs:label></owl:ObjectProperty>\n')
     for d in range(8):
         out.append(f'<owl:DatatypeProperty rdf:about="{BASE}d{d}"/>\n')
     whole = int(expressions_per_class)
@@ -92,9 +95,11 @@ def generate(classes: int, *, seed: int = 0, properties: int = 50, expressions_p
         if rng.random() < 0.2:
             parts.append(f'<rdfs:comment xml:lang="en">{escape(f"Synthetic class number {i}.")}</rdfs:comment>')
         if annotations:
-            parts.append(f'<obo:IAO_0000115 xml:lang="en">{escape(_sentence(rng, rng.randint(12, 30)))}</obo:IAO_0000115>')
-            for k in range(rng.randint(1, 3)):
-                parts.append(f'<oboInOwl:hasExactSynonym xml:lang="en">{escape(_sentence(rng, rng.randint(2, 4)))}</oboInOwl:hasExactSynonym>')
+            definition = escape(_sentence(rng, rng.randint(12, 30)))
+            parts.append(f'<obo:IAO_0000115 xml:lang="en">{definition}</obo:IAO_0000115>')
+            for _ in range(rng.randint(1, 3)):
+                synonym = escape(_sentence(rng, rng.randint(2, 4)))
+                parts.append(f'<oboInOwl:hasExactSynonym xml:lang="en">{synonym}</oboInOwl:hasExactSynonym>')
             parts.append(f"<oboInOwl:hasDbXref>LANGUAL:C{i:05d}</oboInOwl:hasDbXref>")
         parts.append("</owl:Class>\n")
         out.append("".join(parts))
