@@ -24,6 +24,7 @@ import mixing_kb
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mixing_kb"
+NPM = ROOT / "node_modules" / "vis-network"
 VIS = "standalone/umd/vis-network.min.js"
 # the files of node_modules/vis-network that setup.py copies into the wheel
 VENDOR = [VIS, "LICENSE-MIT", "LICENSE-APACHE-2.0", "package.json"]
@@ -58,18 +59,27 @@ def run(*args, cwd: Path, env: dict[str, str] | None = None, timeout: float = 30
 
 
 @pytest.fixture(scope="session")
-def wheel(tmp_path_factory) -> Path:
-    """The wheel, built without network from a copy of the source, so no earlier build/ folder can leak into it."""
+def source(tmp_path_factory) -> Path:
+    """A copy of what the build reads, so no build/ folder of an earlier build can leak into the wheel."""
     src = tmp_path_factory.mktemp("src")
     for name in ("pyproject.toml", "setup.py", "README.md"):
         shutil.copy2(ROOT / name, src / name)
     shutil.copytree(PACKAGE, src / "mixing_kb", ignore=shutil.ignore_patterns("__pycache__", "vendor"))
     (src / "node_modules").symlink_to(ROOT / "node_modules", target_is_directory=True)
-    dist = tmp_path_factory.mktemp("dist")
-    run(sys.executable, "-m", "pip", "wheel", src, "--no-deps", "--no-build-isolation", "--no-index", "-w", dist,
-        cwd=src, env=clean_env())
-    (built,) = dist.glob("mixing_kb-*.whl")
+    return src
+
+
+def build_wheel(source: Path, out: Path) -> Path:
+    """pip's wheel of a source folder or sdist, without network and with this interpreter's setuptools."""
+    run(sys.executable, "-m", "pip", "wheel", source, "--no-deps", "--no-build-isolation", "--no-index", "-w", out,
+        cwd=out)
+    (built,) = out.glob("mixing_kb-*.whl")
     return built
+
+
+@pytest.fixture(scope="session")
+def wheel(source, tmp_path_factory) -> Path:
+    return build_wheel(source, tmp_path_factory.mktemp("dist"))
 
 
 @pytest.fixture(scope="session")
@@ -119,10 +129,20 @@ def test_the_wheel_carries_every_static_file(wheel_names):
 def test_the_wheel_carries_vis_network_and_its_licences_as_npm_installed_them(wheel):
     with zipfile.ZipFile(wheel) as zf:
         for name in VENDOR:
-            installed = ROOT / "node_modules" / "vis-network" / name
-            assert zf.read(f"mixing_kb/web/vendor/vis-network/{name}") == installed.read_bytes()
+            assert zf.read(f"mixing_kb/web/vendor/vis-network/{name}") == (NPM / name).read_bytes()
         vendored = {n for n in zf.namelist() if n.startswith("mixing_kb/web/vendor/")}
     assert vendored == {f"mixing_kb/web/vendor/vis-network/{name}" for name in VENDOR}
+
+
+def test_a_wheel_built_from_the_sdist_carries_vis_network_too(source, tmp_path):
+    (tmp_path / "sdist").mkdir()
+    (tmp_path / "wheel").mkdir()
+    name = run(sys.executable, "-c", "import sys; from setuptools import build_meta; "
+               "print(build_meta.build_sdist(sys.argv[1]))", tmp_path / "sdist", cwd=source).split()[-1]
+    # pip unpacks the sdist elsewhere: the npm files can only come from the sdist itself
+    with zipfile.ZipFile(build_wheel(tmp_path / "sdist" / name, tmp_path / "wheel")) as zf:
+        vendored = {n: zf.read(n) for n in zf.namelist() if n.startswith("mixing_kb/web/vendor/")}
+    assert vendored == {f"mixing_kb/web/vendor/vis-network/{n}": (NPM / n).read_bytes() for n in VENDOR}
 
 
 def test_the_wheel_declares_the_console_script(wheel):
@@ -249,7 +269,7 @@ def test_the_served_vendor_file_is_vis_network(server):
     status, headers, body = server.request(f"/vendor/vis-network/{VIS}")
     assert status == 200
     assert "javascript" in headers["Content-Type"]
-    assert body == (ROOT / "node_modules" / "vis-network" / VIS).read_bytes()
+    assert body == (NPM / VIS).read_bytes()
 
 
 def test_every_static_file_is_served(server):
