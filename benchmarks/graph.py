@@ -24,7 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-SHARED = ROOT.parent / "shared" / "ontologies"
+REAL_DIR = ROOT / "tests" / "data" / "ontologies"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from goals import report  # noqa: E402
 import hpo  # noqa: E402
@@ -123,11 +123,10 @@ def main(argv=None) -> int:
     folder = Path(tempfile.mkdtemp(prefix="graph-bench-"))
     cases: list[tuple[str, Path, Path | None]] = []
     for name in REAL:
-        path = SHARED / name
-        if path.exists():
-            first = path.read_text(encoding="utf-8", errors="replace")[:2000]
-            functional = "Prefix(" in first or "Ontology(" in first
-            cases.append((name, path, functional_as_rdfxml(path, folder) if functional else None))
+        path = REAL_DIR / name
+        first = path.read_text(encoding="utf-8", errors="replace")[:2000]
+        functional = "Prefix(" in first or "Ontology(" in first
+        cases.append((name, path, functional_as_rdfxml(path, folder) if functional else None))
     if hpo.available():
         cases.append(("HPO, first terms (real, RDF/XML)", hpo.hpo_rdfxml(hpo.terms_for_triples(47000)), None))
     else:

@@ -30,22 +30,14 @@ import mixing_kb  # noqa: E402
 from app import create_app  # noqa: E402
 from mixing_kb.core.knowledge import InferenceRequest  # noqa: E402
 
-SHARED_CASES = ROOT.parent / "shared" / "spec" / "acceptance" / "inference_cases.json"
+CASES = ROOT / "tests" / "data" / "acceptance" / "inference_cases.json"
 
 
 def load_cases() -> list[dict]:
-    if SHARED_CASES.exists():
-        cases = json.loads(SHARED_CASES.read_text())["cases"]
-    else:
-        print(f"({SHARED_CASES} not found: using built-in cases)")
-        cases = [
-            {"task": t, "ingredients": i, "tool": "whisk", "container": "salad bowl"}
-            for t in ("mixing", "stirring", "beating", "whisking", "folding")
-            for i in (["milk"], ["flour"], ["butter"], ["milk", "flour"], ["milk", "butter"], ["flour", "butter"], ["milk", "flour", "butter"])
-        ]
+    cases = json.loads(CASES.read_text(encoding="utf-8"))["cases"]
     return [
         {**{k: c[k] for k in ("task", "ingredients", "tool", "container")},
-         "_expected": [m["motion"] for m in c["expected_motions"]] if "expected_motions" in c else None}
+         "_expected": [m["motion"] for m in c["expected_motions"]]}
         for c in cases
     ]
 
@@ -76,7 +68,7 @@ def bench_in_process(engine, cases, rounds) -> tuple[list[float], int]:
             samples.append(time.perf_counter() - t0)
     for case, body in zip(cases, requests):
         motions = [m["name"] for m in engine.infer(InferenceRequest.from_json(body))["motions"]]
-        right += case["_expected"] is None or motions == case["_expected"]
+        right += motions == case["_expected"]
     return samples, right
 
 

@@ -1,9 +1,8 @@
-"""Fixtures: the app and client built by the factory, the knowledge base, the shared specs."""
+"""Fixtures: the app and client built by the factory, the knowledge base, the files in tests/data."""
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -13,19 +12,20 @@ from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("MIXING_SHARED", ROOT.parent / "shared"))
+DATA = ROOT / "tests" / "data"
 
 
-def shared_path(*parts: str) -> Path:
-    """A file under ../shared, or a skip naming what is missing."""
-    path = SHARED.joinpath(*parts)
-    if not path.exists():
-        pytest.skip(f"{path} is not here: the shared specs and ontologies sit beside the project")
+def data_path(*parts: str) -> Path:
+    """A file under tests/data; a missing one is an error, never a skip."""
+    path = DATA.joinpath(*parts)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: tests/data/ holds every file the tests read (see tests/data/SOURCES.md)")
     return path
 
 
 def load_json(*parts: str):
-    return json.loads(shared_path(*parts).read_text(encoding="utf-8"))
+    """The JSON file under tests/data."""
+    return json.loads(data_path(*parts).read_text(encoding="utf-8"))
 
 
 @pytest.fixture(scope="session")

@@ -1,10 +1,13 @@
-"""Readers of the tables in ../shared/spec/mixing-knowledge.md, so tests check against the spec itself."""
+"""Readers of the tables in docs/knowledge.md, so the tests check the ontology against the documented knowledge."""
 
 from __future__ import annotations
 
 import re
+from functools import cache
 
-from conftest import shared_path
+from conftest import ROOT
+
+KNOWLEDGE = ROOT / "docs" / "knowledge.md"
 
 TYPE_LETTERS = {
     "L": "LiquidIngredient",
@@ -19,39 +22,46 @@ MOTION_LETTERS = {
     "WH": ["WhirlstormMotion", "HorizontalEllipticalMotion"],
     "F": ["FoldingMotion"],
 }
+NONE = ("—", "-", "")
 
 
-def _text() -> str:
-    return shared_path("spec", "mixing-knowledge.md").read_text(encoding="utf-8")
-
-
-def _section(title_start: str) -> str:
-    text = _text()
-    start = text.index(f"## {title_start}")
-    end = text.find("\n## ", start + 3)
-    return text[start : end if end > 0 else None]
-
-
-def _rows(section: str) -> list[list[str]]:
-    rows = []
-    for line in section.splitlines():
+@cache
+def _tables() -> list[list[list[str]]]:
+    """Every Markdown table of the page: its rows of cells, header first, separator rows left out."""
+    tables: list[list[list[str]]] = []
+    current: list[list[str]] | None = None
+    for line in KNOWLEDGE.read_text(encoding="utf-8").splitlines():
         line = line.strip()
-        if line.startswith("|") and not re.fullmatch(r"\|[\s|:-]+\|", line):
-            rows.append([c.strip() for c in line.strip("|").split("|")])
-    return rows
+        if not line.startswith("|"):
+            current = None
+            continue
+        if re.fullmatch(r"\|[\s|:-]+\|", line):
+            continue
+        if current is None:
+            current = []
+            tables.append(current)
+        current.append([c.strip() for c in line.strip("|").split("|")])
+    return tables
+
+
+def _table(*header: str) -> list[dict[str, str]]:
+    """The one table whose header row begins with these cells, as dicts keyed by header cell."""
+    found = [t for t in _tables() if [c.lower() for c in t[0][: len(header)]] == [h.lower() for h in header]]
+    if len(found) != 1:
+        raise LookupError(f"{KNOWLEDGE}: expected one table with the header {' | '.join(header)}, found {len(found)}")
+    head, *rows = found[0]
+    return [dict(zip(head, row)) for row in rows]
 
 
 def rule_table() -> dict[tuple[str, str], list[str] | None]:
     """(task class, signature key) → motions in order, or None for no rule. Keys like 'L+P'."""
-    rows = _rows(_section("4. The rules"))
-    header = rows[0]
-    tasks = [f"{h}Task" for h in header[1:]]
+    rows = _table("signature", "Mixing", "Stirring", "Beating", "Whisking", "Folding")
     out: dict[tuple[str, str], list[str] | None] = {}
-    for row in rows[1:]:
-        sig = row[0]
-        for task, cell in zip(tasks, row[1:]):
+    for row in rows:
+        sig = row.pop("signature")
+        for task, cell in row.items():
             code = cell.replace("¹", "").strip()
-            out[(task, sig)] = None if code in ("—", "-") else MOTION_LETTERS[code]
+            out[(f"{task}Task", sig)] = None if code in NONE else MOTION_LETTERS[code]
     return out
 
 
@@ -60,7 +70,7 @@ def signature_types(key: str) -> set[str]:
 
 
 def expected_motions(task: str, types: set[str]) -> list[str] | None:
-    """What the spec's rule table says for a task and a set of ingredient types."""
+    """What the documented rule table says for a task and a set of ingredient types."""
     table = rule_table()
     if "SolidIngredient" in types:
         return table[(task, "any with D")]
@@ -71,47 +81,37 @@ def expected_motions(task: str, types: set[str]) -> list[str] | None:
 
 
 def members() -> dict[str, list[tuple[str, str | None]]]:
-    """Ingredient type → [(label, FoodOn id or None)] from section 2."""
+    """Ingredient type → [(label, FoodOn id or None)]."""
     out: dict[str, list[tuple[str, str | None]]] = {}
-    section = _section("2. Taxonomy")
-    for row in _rows(section):
-        if row[0] in ("Liquid", "SemiLiquid", "Powder", "Solid"):
-            items = []
-            for part in row[1].split(","):
-                m = re.fullmatch(r"\s*(.+?)(?:\s+(FOODON_\d+))?\s*", part)
-                items.append((m.group(1), m.group(2)))
-            out[f"{row[0]}Ingredient"] = items
+    for row in _table("ingredient", "type", "FoodOn"):
+        foodon = row["FoodOn"] if re.fullmatch(r"FOODON_\d+", row["FoodOn"]) else None
+        out.setdefault(f"{row['type']}Ingredient", []).append((row["ingredient"], foodon))
     return out
 
 
 def verb_forms() -> dict[str, list[str]]:
-    out = {}
-    for row in _rows(_section("2. Taxonomy")):
-        if row[0].endswith("Task"):
-            out[row[0]] = [v.strip() for v in row[1].split(",")]
-    return out
+    """Task class → the verb forms a user may type."""
+    return {row["task"]: [v.strip() for v in row["verb forms"].split(",")] for row in _table("task", "verb forms")}
 
 
 def dimensions() -> dict[str, tuple[float, float, float] | str]:
-    """Object name as written in the spec → (x, y, z) or 'decision'."""
-    out = {}
-    for row in _rows(_section("2. Taxonomy")):
-        if len(row) == 2 and re.match(r"^[\d.]+,\s*[\d.]+,\s*[\d.]+", row[1]):
-            nums = [float(n) for n in re.findall(r"\d+\.\d+|\d+", row[1])[:3]]
-            out[row[0].split(" (")[0]] = tuple(nums)
-        elif len(row) == 2 and row[1] == "decision":
-            for name in row[0].split(","):
-                out[name.strip()] = "decision"
+    """Tool or container class → (x, y, z) from the thesis, or 'decision' for a size the project chose."""
+    out: dict[str, tuple[float, float, float] | str] = {}
+    for row in _table("object", "kind", "x, y, z (m)"):
+        if row["source"].startswith("decision"):
+            out[row["object"]] = "decision"
+        else:
+            x, y, z = (float(n) for n in row["x, y, z (m)"].split(","))
+            out[row["object"]] = (x, y, z)
     return out
 
 
 def motion_parameters() -> dict[str, dict[str, float]]:
+    """Motion class → its parameter values."""
     out = {}
-    for row in _rows(_section("3. Motions")):
-        if not row[0].endswith("Motion"):
-            continue
-        params = {"radius_upper_bound_relative": float(row[1]), "radius_lower_bound_relative": float(row[2])}
-        for name, value in re.findall(r"(\w+) ([\d.]+)", row[3] if len(row) > 3 else ""):
+    for row in _table("motion", "radius_upper_bound_relative", "radius_lower_bound_relative"):
+        params = {name: float(row[name]) for name in ("radius_upper_bound_relative", "radius_lower_bound_relative")}
+        for name, value in re.findall(r"(\w+) = (-?[\d.]+)", row["other parameters"]):
             params[name] = float(value)
-        out[row[0]] = params
+        out[row["motion"]] = params
     return out

@@ -1,4 +1,4 @@
-"""The compact graph: invariants on every shared ontology, on generated ones, and the query builder's SPARQL."""
+"""The compact graph: invariants on every bundled real ontology, on generated ones, and the query builder's SPARQL."""
 
 from __future__ import annotations
 
@@ -16,10 +16,10 @@ from mixing_kb.core.ontologies.graph import OWL, RDF, RDFS, THING, build_graph
 from mixing_kb.core.ontologies.query_builder import QueryBuilder, predicate_of
 from mixing_kb.core.ontologies.search import ClassIndex
 from mixing_kb.core.ontologies.synthetic import generate
-from conftest import SHARED
+from conftest import data_path
 
 FUNCTIONAL = {"SOMA-HOME.owl", "DUL.owl", "general_import.owl"}
-SHARED_FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]
+REAL_FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]
 
 
 def parse(path: Path) -> list[ox.Triple]:
@@ -31,9 +31,8 @@ def parse(path: Path) -> list[ox.Triple]:
 
 def _files():
     out = [pytest.param(DEFAULT_ONTOLOGY, id="mixing")]
-    for name in SHARED_FILES:
-        out.append(pytest.param(SHARED / "ontologies" / name, id=name,
-                                marks=pytest.mark.skipif(not (SHARED / "ontologies" / name).exists(), reason="../shared absent")))
+    for name in REAL_FILES:
+        out.append(pytest.param(data_path("ontologies", *name.split("/")), id=name))
     return out
 
 
@@ -176,9 +175,7 @@ def test_unnamed_classes_hang_under_thing_and_cycles_are_survived():
 
 
 def test_individuals_and_properties_are_optional_views():
-    graph = build_graph(parse(SHARED / "ontologies" / "food_cutting.owl")) if (SHARED / "ontologies" / "food_cutting.owl").exists() else None
-    if graph is None:
-        pytest.skip("../shared absent")
+    graph = build_graph(parse(data_path("ontologies", "food_cutting.owl")))
     plain = graph.to_vis()
     full = graph.to_vis(views=("classes", "individuals", "properties"))
     assert not any(n["kind"] == "property" for n in plain["nodes"])

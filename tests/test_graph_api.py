@@ -1,4 +1,4 @@
-"""The graph, search and query builder through the HTTP API, on every shared ontology."""
+"""The graph, search and query builder through the HTTP API, on every bundled real ontology."""
 
 from __future__ import annotations
 
@@ -6,15 +6,13 @@ import io
 
 import pytest
 
-from conftest import SHARED
+from conftest import data_path
 
 FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]
 
 
 def _upload(client, name: str) -> str:
-    path = SHARED / "ontologies" / name
-    if not path.exists():
-        pytest.skip(f"{path} is not here: the shared ontologies sit beside the project")
+    path = data_path("ontologies", *name.split("/"))
     response = client.post("/api/ontologies", data={"file": (io.BytesIO(path.read_bytes()), path.name)}, content_type="multipart/form-data")
     assert response.status_code == 201, response.get_json()
     return response.get_json()["id"]
@@ -37,7 +35,7 @@ def _check(graph: dict) -> None:
 
 
 @pytest.mark.parametrize("name", FILES)
-def test_graph_of_every_shared_ontology(client, validate, name):
+def test_graph_of_every_real_ontology(client, validate, name):
     oid = _upload(client, name)
     graph = _graph(client, oid)
     validate(graph, "Graph")

@@ -28,7 +28,7 @@ from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
 from chromium import serve
-from conftest import shared_path
+from conftest import data_path
 from syntaxes import in_every_syntax
 
 FAST_S = 2.0
@@ -398,7 +398,7 @@ def every_syntax():
     """A real ontology in every syntax: mixing through pyoxigraph and py-horned-owl, FoodOn's import file as OBO."""
     data = DEFAULT_ONTOLOGY.read_bytes()
     out = in_every_syntax(data, load_bytes(data, filename="mixing.owl").triples)
-    general = pyhornedowl.open_ontology_from_string(shared_path("ontologies", "general_import.owl").read_text(), "ofn")
+    general = pyhornedowl.open_ontology_from_string(data_path("ontologies", "general_import.owl").read_text(), "ofn")
     # py-horned-owl writes an idspace line with an empty prefix that its own OBO reader refuses
     out["obo"] = re.sub(r"^idspace:  .*\n", "", general.save_to_string("obo"), flags=re.M).encode()
     assert set(out) == set(FORMATS)

@@ -7,7 +7,7 @@ import pytest
 from mixing_kb.core.knowledge import action_radius
 from conftest import load_json
 
-CASES = load_json("spec", "acceptance", "inference_cases.json")
+CASES = load_json("acceptance", "inference_cases.json")
 
 
 def _ids(cases):
@@ -46,7 +46,7 @@ def test_solid_case(client, validate, case):
         assert [m["name"] for m in body["motions"]] == [case["expected"]]
 
 
-RADIUS = load_json("spec", "acceptance", "radius_cases.json")["cases"]
+RADIUS = load_json("acceptance", "radius_cases.json")["cases"]
 # A task that yields each motion on its own (mixing-knowledge section 4): stir milk → C, mix milk → W.
 TASK_FOR = {"CircularMotion": ("stir", ["milk"]), "WhirlstormMotion": ("mix", ["milk"])}
 

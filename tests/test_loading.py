@@ -1,4 +1,4 @@
-"""Loading ontologies: every syntax by content, the shared files, broken and hostile input refused fast."""
+"""Loading ontologies: every syntax by content, the bundled real ontologies, broken and hostile input refused fast."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from mixing_kb.core.errors import OntologyError, OntologyParseError, UnsafeInput
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
 from syntaxes import PREFIXES, in_every_syntax
-from conftest import shared_path
+from conftest import data_path
 
 OWL_CLASS = ox.NamedNode("http://www.w3.org/2002/07/owl#Class")
 RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")
@@ -98,8 +98,8 @@ def test_formats_are_the_nine_syntaxes_and_obo():
     ("food_cutting.owl", "rdfxml", 100),
     ("reference/mixing-original.owl", "rdfxml", 50),
 ])
-def test_every_shared_ontology_loads_in_its_syntax(name, fmt, min_classes):
-    data = shared_path("ontologies", *name.split("/")).read_bytes()
+def test_every_real_ontology_loads_in_its_syntax(name, fmt, min_classes):
+    data = data_path("ontologies", *name.split("/")).read_bytes()
     start = time.perf_counter()
     loaded = load_bytes(data, filename=name.split("/")[-1])
     assert time.perf_counter() - start < 2.0
@@ -110,7 +110,7 @@ def test_every_shared_ontology_loads_in_its_syntax(name, fmt, min_classes):
 
 
 def test_foodon_siren_internal_entities_are_expanded():
-    loaded = load_bytes(shared_path("ontologies", "foodon_siren.owl").read_bytes())
+    loaded = load_bytes(data_path("ontologies", "foodon_siren.owl").read_bytes())
     iris = {t.subject.value for t in loaded.triples if isinstance(t.subject, ox.NamedNode)}
     assert any(iri.startswith("http://purl.obolibrary.org/obo/FOODON_") for iri in iris)
     assert not any("&obo;" in iri for iri in iris)
@@ -336,7 +336,7 @@ def test_imports_are_listed_but_never_fetched(server):
 
 
 def test_soma_home_lists_its_import_and_loads_without_it():
-    loaded = load_bytes(shared_path("ontologies", "SOMA-HOME.owl").read_bytes(), filename="SOMA-HOME.owl")
+    loaded = load_bytes(data_path("ontologies", "SOMA-HOME.owl").read_bytes(), filename="SOMA-HOME.owl")
     assert loaded.imports == ["http://www.ease-crc.org/ont/SOMA-ALL.owl"]
     assert loaded.ontology_iri == "http://www.ease-crc.org/ont/SOMA-HOME.owl"
 
@@ -392,7 +392,7 @@ def test_relative_iris_resolve_against_a_base_that_is_never_fetched():
 
 def test_prefixes_are_reported_where_the_parser_gives_them(syntaxes):
     assert load_bytes(syntaxes["turtle"]).prefixes["mix"] == PREFIXES["mix"]
-    assert load_bytes(shared_path("ontologies", "DUL.owl").read_bytes()).prefixes["dc"] == "http://purl.org/dc/elements/1.1/"
+    assert load_bytes(data_path("ontologies", "DUL.owl").read_bytes()).prefixes["dc"] == "http://purl.org/dc/elements/1.1/"
     assert "rdf" in load_bytes(DEFAULT_ONTOLOGY.read_bytes()).prefixes
 
 
@@ -457,7 +457,7 @@ def test_any_bytes_give_triples_or_a_clear_refusal(data):
 def test_lang_string_literals_without_a_language_are_kept_readable():
     # The published mixing ontology types some labels rdf:langString with no language (OWL API does this);
     # N-Triples and SPARQL refuse such literals, so the stored copy must hold plain strings instead.
-    loaded = load_bytes(shared_path("ontologies", "reference", "mixing-original.owl").read_bytes(), filename="mixing.owl")
+    loaded = load_bytes(data_path("ontologies", "reference", "mixing-original.owl").read_bytes(), filename="mixing.owl")
     text = ox.serialize(loaded.triples, format=ox.RdfFormat.N_TRIPLES)
     again = list(ox.parse(text, format=ox.RdfFormat.N_TRIPLES))
     assert len(again) == len(loaded.triples)

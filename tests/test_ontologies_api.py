@@ -8,12 +8,12 @@ import pytest
 
 from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
-from conftest import shared_path
+from conftest import data_path
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 <http://x.org/o> a owl:Ontology . <http://x.org/o#A> a owl:Class .
 """
-SHARED = [
+REAL = [
     ("SOMA-HOME.owl", "ofn"),
     ("DUL.owl", "ofn"),
     ("general_import.owl", "ofn"),
@@ -42,9 +42,9 @@ def error_of(response, status: int, code: str) -> dict:
     return error
 
 
-@pytest.mark.parametrize("name, fmt", SHARED)
-def test_every_shared_ontology_uploads(client, validate, name, fmt):
-    path = shared_path("ontologies", *name.split("/"))
+@pytest.mark.parametrize("name, fmt", REAL)
+def test_every_real_ontology_uploads(client, validate, name, fmt):
+    path = data_path("ontologies", *name.split("/"))
     response = upload(client, path.read_bytes(), path.name)
     assert response.status_code == 201
     body = response.get_json()
@@ -56,7 +56,7 @@ def test_every_shared_ontology_uploads(client, validate, name, fmt):
 
 
 def test_soma_home_shows_its_imports(client):
-    body = upload(client, shared_path("ontologies", "SOMA-HOME.owl").read_bytes(), "SOMA-HOME.owl").get_json()
+    body = upload(client, data_path("ontologies", "SOMA-HOME.owl").read_bytes(), "SOMA-HOME.owl").get_json()
     assert body["imports"] == ["http://www.ease-crc.org/ont/SOMA-ALL.owl"]
     assert body["ontology_iri"] == "http://www.ease-crc.org/ont/SOMA-HOME.owl"
 

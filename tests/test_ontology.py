@@ -16,7 +16,7 @@ from rdflib.namespace import OWL, RDF
 import spec
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.knowledge.base import MIX
-from conftest import ROOT, shared_path
+from conftest import ROOT, data_path
 
 SWRL_IMP = URIRef("http://www.w3.org/2003/11/swrl#Imp")
 
@@ -113,7 +113,7 @@ def test_consistent_under_hermit_with_no_unsatisfiable_class():
 
 
 def test_keeps_every_iri_of_the_published_ontology(graph):
-    original = Graph().parse(shared_path("ontologies", "reference", "mixing-original.owl"), format="xml")
+    original = Graph().parse(data_path("ontologies", "reference", "mixing-original.owl"), format="xml")
     kinds = (OWL.Class, OWL.ObjectProperty, OWL.DatatypeProperty)
     for kind in kinds:
         theirs = {s for s in original.subjects(RDF.type, kind) if isinstance(s, URIRef)}

@@ -14,7 +14,7 @@ from playwright.sync_api import expect
 from app import create_app
 from mixing_kb.core.ontologies.loading import load_bytes
 from chromium import screenshot, serve
-from conftest import shared_path
+from conftest import data_path
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
 READY = "[data-testid=graph][data-state=ready]"
@@ -222,7 +222,7 @@ def test_the_find_button_focuses_the_best_suggestion(page):
 
 def test_every_syntax_uploads_shows_progress_and_switches_the_graph(page):
     files = kitchen_syntaxes()
-    files["ofn"] = ("SOMA-HOME.owl", shared_path("ontologies", "SOMA-HOME.owl").read_bytes())
+    files["ofn"] = ("SOMA-HOME.owl", data_path("ontologies", "SOMA-HOME.owl").read_bytes())
     open_graph(page)
     page.evaluate("""() => { window.progressSeen = 0; const bar = document.querySelector('[data-testid=progress]');
         new MutationObserver(() => { if (!bar.hidden) window.progressSeen++; }).observe(bar, {attributes: true, subtree: true, childList: true}); }""")

@@ -13,7 +13,7 @@ from mixing_kb.core.errors import KnowledgeBaseError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
 from mixing_kb.core.knowledge.base import MIX, local_name
 from mixing_kb.core.knowledge.rules import SWRL
-from conftest import shared_path
+from conftest import data_path
 
 TYPES = ["LiquidIngredient", "PowderIngredient", "SemiLiquidIngredient", "SolidIngredient"]
 SIGNATURES = [frozenset(c) for n in range(1, 5) for c in combinations(TYPES, n)]
@@ -71,7 +71,7 @@ def test_rule_text_reads_like_protege(kb):
 def test_the_published_miswired_rule_is_refused():
     # The original StirLiquidPowder binds hasIngredient to ?ing1 twice; the powder is never linked.
     with pytest.raises(KnowledgeBaseError, match="StirLiquidPowder"):
-        KnowledgeBase.from_file(shared_path("ontologies", "reference", "mixing-original.owl")).rules
+        KnowledgeBase.from_file(data_path("ontologies", "reference", "mixing-original.owl")).rules
 
 
 def _graph_with_extra_rule(name, head):

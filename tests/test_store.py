@@ -12,7 +12,7 @@ import pytest
 from mixing_kb.core.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.store import OntologyStore, Record
-from conftest import shared_path
+from conftest import data_path
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 @prefix : <http://x.org/o#> .
@@ -54,7 +54,7 @@ def test_to_dict_has_the_api_shape(store):
 
 def test_get_list_triples_delete(store):
     first = store.add(TURTLE, filename="one.ttl")
-    second = store.add(shared_path("ontologies", "food_cutting.owl").read_bytes(), filename="food_cutting.owl")
+    second = store.add(data_path("ontologies", "food_cutting.owl").read_bytes(), filename="food_cutting.owl")
     assert store.get(first.id) == first
     assert [r.id for r in store.list()] == ["mixing", first.id, second.id]
     assert [r.id for r in store.list([second.id])] == ["mixing", second.id]
