@@ -47,7 +47,7 @@ def test_solid_case(client, validate, case):
 
 
 RADIUS = load_json("acceptance", "radius_cases.json")["cases"]
-# A task that yields each motion on its own (mixing-knowledge section 4): stir milk → C, mix milk → W.
+# A task that yields each motion on its own (docs/knowledge.md, section 4): stir milk → C, mix milk → W.
 TASK_FOR = {"CircularMotion": ("stir", ["milk"]), "WhirlstormMotion": ("mix", ["milk"])}
 
 

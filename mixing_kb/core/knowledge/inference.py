@@ -105,7 +105,7 @@ class InferenceRequest:
 def action_radius(
     container: tuple[float, float, float], tool: tuple[float, float, float], upper_rel: float, lower_rel: float
 ) -> tuple[float, float]:
-    """Upper and lower action radius of the tool's centre (mixing-knowledge section 5)."""
+    """Upper and lower action radius of the tool's centre (docs/knowledge.md, section 5)."""
     extent = max(container[0], container[1])
     tool_extent = max(tool[0], tool[1])
     upper = (extent * upper_rel - tool_extent) / 2
