@@ -15,6 +15,8 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--d
         "--disable-sync", "--no-first-run"]
 ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
 VIEWPORT = {"width": 1400, "height": 900}
+# How long a page test waits for a state before it fails: a hang guard, never a speed limit.
+HANG_GUARD_MS = 60_000
 
 
 class _Quiet(WSGIRequestHandler):

@@ -106,7 +106,9 @@ def browser():
 @pytest.fixture
 def page(browser, live_server, request):
     """A new browser context (its own session cookie) on the live server; a JavaScript or console error fails the test."""
-    from chromium import VIEWPORT
+    from playwright.sync_api import expect
+
+    from chromium import HANG_GUARD_MS, VIEWPORT
 
     marker = request.node.get_closest_marker("http_errors")
     expected = {f"{BENIGN_HTTP}{status} " for status in (marker.args if marker else ())}
@@ -118,7 +120,8 @@ def page(browser, live_server, request):
             problems.append(f"console error: {message.text} ({message.location.get('url')})")
 
     context = browser.new_context(base_url=live_server, viewport=VIEWPORT, accept_downloads=True)
-    context.set_default_timeout(10_000)
+    context.set_default_timeout(HANG_GUARD_MS)
+    expect.set_options(timeout=HANG_GUARD_MS)
     tab = context.new_page()
     tab.on("console", console)
     tab.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))

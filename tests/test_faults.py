@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from concurrent.futures import ThreadPoolExecutor
 from urllib.parse import quote
 
@@ -19,6 +18,7 @@ import pytest
 from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from conftest import ROOT
+from probes import HANG_S, wait_until
 
 OWL = "http://www.w3.org/2002/07/owl#"
 CLASSES = "PREFIX owl: <http://www.w3.org/2002/07/owl#> SELECT ?c WHERE { ?c a owl:Class } ORDER BY ?c"
@@ -233,6 +233,7 @@ if len(sys.argv) > 2:  # the largest file this process may write, to make its wr
 client = create_app({"TESTING": True, "INSTANCE_PATH": sys.argv[1]}).test_client()
 data = DEFAULT_ONTOLOGY.read_bytes()
 while True:
+    print("posting", flush=True)
     response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), "mixing.owl")})
     print(response.status_code, (response.get_json().get("id") or response.get_json()["error"]["code"]), flush=True)
     if len(sys.argv) > 2:
@@ -245,16 +246,59 @@ def _child(*args: str) -> subprocess.Popen:
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
 
 
+class Uploader:
+    """The child's upload loop, its stdout read line by line as it comes, so that a test can kill it on an event."""
+
+    def __init__(self, instance) -> None:
+        self.process = _child(str(instance))
+        self.lines: list[list[str]] = []
+        self.changed = threading.Condition()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
+
+    def _read(self) -> None:
+        for line in self.process.stdout:
+            with self.changed:
+                self.lines.append(line.split())
+                self.changed.notify_all()
+        with self.changed:
+            self.lines.append(["exited"])
+            self.changed.notify_all()
+
+    def finished(self) -> list[str]:
+        return [words[1] for words in self.lines if words[0] == "201"]
+
+    def wait_for(self, condition, what: str) -> None:
+        with self.changed:
+            if not self.changed.wait_for(lambda: condition() or ["exited"] in self.lines, timeout=HANG_S):
+                pytest.fail(f"the uploading child never {what} within the {HANG_S:g} s hang guard: {self.lines}")
+            assert ["exited"] not in self.lines or condition(), f"the child exited before it {what}: {self.lines}"
+
+    def kill(self) -> list[str]:
+        """SIGKILL the child now; the uploads it reported finished."""
+        self.process.send_signal(signal.SIGKILL)
+        self.process.wait(timeout=HANG_S)
+        self.reader.join(HANG_S)
+        return self.finished()
+
+
 def test_a_process_killed_mid_upload_leaves_only_whole_uploads(tmp_path, closing):
     instance = tmp_path / "instance"
+    root = instance / "ontologies"
     done: list[str] = []
-    for delay in (0.6, 0.75, 0.9):  # after the app starts (0.4 s), while uploads are written, ~10 ms each
-        child = _child(str(instance))
-        time.sleep(delay)
-        child.send_signal(signal.SIGKILL)
-        out, _ = child.communicate(timeout=10)
-        done += [line.split()[1] for line in out.splitlines() if line.startswith("201 ")]
-    assert done, "the child finished no upload before it was killed"
+    # each child finishes two uploads; then one is killed as its next upload starts (while it is parsed),
+    # the other as soon as that upload's write folder appears in the store (while its files are written)
+    for kill_when in ("the next upload started", "a write folder appeared"):
+        earlier = set(root.glob(".tmp-*"))  # what an earlier kill left, kept until it is old
+        child = Uploader(instance)
+        child.wait_for(lambda: len(child.finished()) >= 2, "finished two uploads")
+        if kill_when == "the next upload started":
+            child.wait_for(lambda: child.lines[-1] == ["posting"], "started its next upload")
+        else:
+            wait_until(lambda: set(root.glob(".tmp-*")) - earlier, "a new write folder in the store", every_s=0.0005)
+        finished = child.kill()
+        assert len(finished) >= 2, child.lines
+        done += finished
     app = make_app(instance)
     closing(app)
     store = app.extensions["ontology_store"]
@@ -275,7 +319,7 @@ def test_a_write_that_fails_part_way_leaves_nothing_and_the_app_answers(tmp_path
     make_app(instance).test_client().get("/api/ontologies")  # the key and the bundled cache, written without a limit
     size = DEFAULT_ONTOLOGY.stat().st_size
     out, _ = _child(str(instance), str(size // 2)).communicate(timeout=60)
-    status, code = out.split()
+    status, code = out.splitlines()[-1].split()
     assert status == "500" and code == "internal_error"  # the disk refused the write: a server error, logged
     app = make_app(instance)
     closing(app)

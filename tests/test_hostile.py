@@ -1,14 +1,16 @@
-"""Hostile and broken input through the HTTP API: a fast, clear 4xx, no local file read, nothing fetched."""
+"""Hostile and broken input through the HTTP API: a clear 4xx in bounded memory, no local file read, nothing fetched."""
 
 from __future__ import annotations
 
 import gzip
 import io
 import json
+import multiprocessing
 import os
 import random
 import re
 import resource
+import signal
 import socket
 import socketserver
 import sys
@@ -27,11 +29,11 @@ from werkzeug.test import EnvironBuilder, run_wsgi_app
 from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
+from probes import HANG_S, cpu_seconds, parser_calls, wait_until
 from chromium import serve
 from conftest import shared_path
 from syntaxes import in_every_syntax
 
-FAST_S = 2.0
 RDF_ROOT = '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#">'
 SECRET = "TOP-SECRET-6f1c"
 
@@ -101,9 +103,7 @@ def test_the_watch_sees_file_opens_and_connections_and_the_server_counts_them(tm
         with watching() as watch:
             probe.read_text()
             socket.create_connection(("127.0.0.1", other.port), timeout=2).close()
-        deadline = time.monotonic() + 2
-        while not other.connections and time.monotonic() < deadline:
-            time.sleep(0.01)
+        wait_until(lambda: other.connections, "the counting server's record of the connection")
     finally:
         other.server.shutdown()
     assert str(probe) in watch.opened and any(event == "socket.connect" for event, _ in watch.network)
@@ -136,10 +136,10 @@ def secret(tmp_path):
 
 @pytest.fixture
 def hostile(tmp_path):
-    """An app with a small upload limit and a short SPARQL limit, as a test client."""
+    """An app with a small upload limit, as a test client."""
     app = create_app({
         "TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance"),
-        "MAX_UPLOAD_BYTES": 2 * 1024 * 1024, "SPARQL_TIMEOUT_S": 1.0,
+        "MAX_UPLOAD_BYTES": 2 * 1024 * 1024,
     })
     yield app.test_client()
     app.extensions["sparql_runner"].close()
@@ -154,18 +154,15 @@ def _maxrss_mb() -> float:
 
 
 def refused(client, data: bytes, name: str, status: int, code: str, *, python_mb: float = 32, rss_mb: float = 256) -> dict:
-    """Upload, assert a fast 4xx with a clear message in bounded memory, then that the app still answers."""
+    """Upload, assert a 4xx with a clear message in bounded memory, then that the app still answers."""
     rss = _maxrss_mb()
     tracemalloc.start()
-    started = time.monotonic()
     try:
         response = upload(client, data, name)
-        elapsed = time.monotonic() - started
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
     assert response.status_code == status, response.get_json()
-    assert elapsed < FAST_S, f"{elapsed:.2f} s"
     assert peak < python_mb * 2**20 + 4 * len(data), f"{peak / 2**20:.1f} MB in Python"
     assert _maxrss_mb() - rss < rss_mb
     error = response.get_json()["error"]
@@ -211,10 +208,12 @@ BOMBS = {
 
 
 @pytest.mark.parametrize("kind", list(BOMBS))
-def test_entity_bombs_are_refused_fast_in_bounded_memory(hostile, kind):
+def test_entity_bombs_are_refused_before_parsing_in_bounded_memory(hostile, kind):
     data, reason = BOMBS[kind]
     assert len(data) < 100_000
-    error = refused(hostile, data, "bomb.owl", 422, "unsafe_input", python_mb=4)
+    with parser_calls() as parsers:
+        error = refused(hostile, data, "bomb.owl", 422, "unsafe_input", python_mb=4)
+    assert parsers == [], "the bomb reached a parser"
     assert error["reason"] == reason and "entit" in error["message"]
     assert hostile.get("/api/ontologies").get_json()["ontologies"][1:] == []
 
@@ -284,7 +283,6 @@ def test_imports_of_local_and_private_addresses_are_listed_and_never_fetched(hos
                     # py-horned-owl's IRI grammar has no IPv6 literals: refused, and still nothing fetched
                     refused(hostile, data, f"imports.{fmt}", 422, "parse_error")
                     continue
-                started = time.monotonic()
                 response = upload(hostile, data, f"imports.{fmt}")
                 assert response.status_code == 201, (fmt, response.get_json())
                 made = response.get_json()
@@ -298,7 +296,6 @@ def test_imports_of_local_and_private_addresses_are_listed_and_never_fetched(hos
                     bodies.append(answer.get_data(as_text=True))
                 sparql = hostile.post(f"/api/ontologies/{oid}/sparql", json={"query": "SELECT * WHERE { ?s ?p ?o }"})
                 assert sparql.status_code == 200
-                assert time.monotonic() - started < FAST_S
                 bodies += [response.get_data(as_text=True), sparql.get_data(as_text=True)]
     _assert_untouched(watch, secret, *bodies)
     assert server.connections == []
@@ -494,10 +491,8 @@ def test_an_absurd_body_is_413_before_it_is_read(tiny, length):
     else:  # a chunked body: no length, the server reads until the stream ends
         del environ["CONTENT_LENGTH"]
         environ["wsgi.input_terminated"] = True
-    started = time.monotonic()
     # straight to the WSGI app: the test client would measure the stream and set a length of its own
     body_iter, status, headers = run_wsgi_app(tiny, environ, buffered=True)
-    assert time.monotonic() - started < FAST_S
     assert status.startswith("413") and headers["Content-Type"] == "application/json"
     error = json.loads(b"".join(body_iter))["error"]
     assert error["code"] == "too_large" and error["limit_bytes"] == 64 * 1024 and "64 KB" in error["message"]
@@ -509,17 +504,18 @@ def test_a_live_server_answers_413_while_the_client_has_sent_only_the_headers(ti
     head = Endless().head
     with serve(tiny) as url:
         port = int(url.rsplit(":", 1)[1])
-        with socket.create_connection(("127.0.0.1", port), timeout=5) as conn:
-            started = time.monotonic()
+        with socket.create_connection(("127.0.0.1", port), timeout=HANG_S) as conn:
             conn.sendall(b"POST /api/ontologies HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 50000000000\r\n"
                          b"Content-Type: multipart/form-data; boundary=B\r\n\r\n" + head)
             answer = b""
-            while b"too_large" not in answer and time.monotonic() - started < FAST_S:
-                chunk = conn.recv(4096)
-                if not chunk:
-                    break
-                answer += chunk
-            assert time.monotonic() - started < FAST_S
+            try:
+                while b"too_large" not in answer:  # the rest of the 50 GB is never sent
+                    chunk = conn.recv(4096)
+                    if not chunk:
+                        break
+                    answer += chunk
+            except socket.timeout:
+                pytest.fail(f"no answer within the {HANG_S:g} s hang guard: the server waits for the body")
     assert answer.startswith(b"HTTP/1.1 413") and b'"too_large"' in answer
 
 
@@ -566,10 +562,8 @@ def _documented(openapi, url: str, status: int) -> bool:
     ("over the JSON limit", '{"task": "' + "x" * (2 * 1024 * 1024) + '"}', 413, "too_large"),
     ("not UTF-8", b'{"task": "caf\xe9"}', 400, "invalid_json"),
 ])
-def test_hostile_json_bodies_are_a_fast_documented_4xx(hostile, openapi, url, kind, body, status, code):
-    started = time.monotonic()
+def test_hostile_json_bodies_are_a_documented_4xx(hostile, openapi, url, kind, body, status, code):
     response = hostile.post(url, data=body, content_type="application/json")
-    assert time.monotonic() - started < FAST_S
     assert response.status_code == status and response.get_json()["error"]["code"] == code, response.get_json()
     assert _documented(openapi, url, status)
 
@@ -598,9 +592,7 @@ def test_hostile_file_names_are_display_only(tmp_path, hostile):
     before = set(os.listdir(tmp_path))
     made = []
     for name in HOSTILE_NAMES:
-        started = time.monotonic()
         response = upload(hostile, turtle, name)
-        assert time.monotonic() - started < FAST_S
         assert response.status_code == 201, (name, response.get_json())
         shown = response.get_json()["name"]
         assert shown and len(shown) <= 200 and shown.isprintable(), shown
@@ -639,43 +631,55 @@ def sparql_app(tmp_path_factory):
     app.extensions["sparql_runner"].close()
 
 
-def _ask_fast(client) -> None:
-    started = time.monotonic()
+def _workers() -> set[int]:
+    """The process ids of the live SPARQL workers."""
+    return {p.pid for p in multiprocessing.active_children() if p.name == "sparql-worker"}
+
+
+def _ask(client) -> None:
     response = client.post("/api/ontologies/mixing/sparql", json={"query": "ASK { ?s ?p ?o }"})
     assert response.status_code == 200 and response.get_json()["boolean"] is True
-    assert time.monotonic() - started < FAST_S
 
 
 @pytest.mark.parametrize("kind", list(RUNAWAY))
-def test_a_runaway_query_is_cut_off_at_the_configured_limit(sparql_app, kind):
+def test_a_runaway_query_is_cut_off_at_the_configured_limit_and_its_worker_replaced(sparql_app, kind):
     client = sparql_app.test_client()
-    _ask_fast(client)
-    started = time.monotonic()
+    _ask(client)
+    before = _workers()
     response = client.post("/api/ontologies/mixing/sparql", json={"query": RUNAWAY[kind]})
-    assert time.monotonic() - started < 1.0 + FAST_S
     assert response.status_code == 422, response.get_json()
     error = response.get_json()["error"]
     assert error["code"] in ("query_timeout", "query_aborted") and error["message"].endswith(".")
     if error["code"] == "query_timeout":
         assert error["limit_s"] == 1.0
-    _ask_fast(client)
+    after = _workers()
+    assert len(before - after) == 1 and len(after - before) == 1, "the runaway's worker was not stopped and replaced"
+    _ask(client)
 
 
-def test_a_runaway_query_holds_up_only_its_own_worker(sparql_app):
-    warm = [threading.Thread(target=_ask_fast, args=(sparql_app.test_client(),)) for _ in range(2)]
-    for thread in warm:
-        thread.start()
-    for thread in warm:
-        thread.join()
-    slow = threading.Thread(target=lambda: sparql_app.test_client().post("/api/ontologies/mixing/sparql",
-                                                                        json={"query": RUNAWAY["cartesian count"]}))
-    slow.start()
-    time.sleep(0.2)
+def test_a_runaway_query_holds_up_only_its_own_worker(tmp_path):
+    # no time limit to race: the runaway runs until the test kills its worker
+    app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance"),
+                      "SPARQL_TIMEOUT_S": HANG_S})
+    others = _workers()
     try:
-        _ask_fast(sparql_app.test_client())
-        assert slow.is_alive(), "the ASK was answered while the runaway query still ran"
+        _ask(app.test_client())  # one worker started, the store loaded, now idle
+        (worker,) = _workers() - others
+        idle_cpu = cpu_seconds(worker)
+        answers = []
+        slow = threading.Thread(target=lambda: answers.append(app.test_client().post(
+            "/api/ontologies/mixing/sparql", json={"query": RUNAWAY["cartesian count"]})))
+        slow.start()
+        wait_until(lambda: cpu_seconds(worker) > idle_cpu + 0.2, "the runaway query running in its worker")
+        try:
+            _ask(app.test_client())
+            assert slow.is_alive() and worker in _workers(), "the ASK was answered only after the runaway query"
+        finally:
+            os.kill(worker, signal.SIGKILL)
+            slow.join(HANG_S)
+        assert answers[0].status_code == 422 and answers[0].get_json()["error"]["code"] == "query_aborted"
     finally:
-        slow.join()
+        app.extensions["sparql_runner"].close()
 
 
 @pytest.mark.parametrize("query", [

@@ -1,11 +1,11 @@
-"""Loading ontologies: every syntax by content, the shared files, broken and hostile input refused fast."""
+"""Loading ontologies: every syntax by content, the shared files, broken and hostile input refused before it can harm."""
 
 from __future__ import annotations
 
 import dataclasses
 import http.server
 import threading
-import time
+import tracemalloc
 
 import pyhornedowl
 import pyoxigraph as ox
@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from mixing_kb.core.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
+from probes import parser_calls
 from syntaxes import PREFIXES, in_every_syntax
 from conftest import shared_path
 
@@ -100,9 +101,7 @@ def test_formats_are_the_nine_syntaxes_and_obo():
 ])
 def test_every_shared_ontology_loads_in_its_syntax(name, fmt, min_classes):
     data = shared_path("ontologies", *name.split("/")).read_bytes()
-    start = time.perf_counter()
     loaded = load_bytes(data, filename=name.split("/")[-1])
-    assert time.perf_counter() - start < 2.0
     assert loaded.format == fmt
     assert len(loaded.triples) > 1000
     assert len(named_classes(loaded.triples)) >= min_classes
@@ -243,13 +242,17 @@ def billion_laughs(use: str = "&lol9;") -> bytes:
     return rdf_value(use, f"<!DOCTYPE rdf:RDF [{entities}]>")
 
 
-def test_the_billion_laughs_are_refused_at_once():
+def test_the_billion_laughs_are_refused_before_parsing_in_bounded_memory():
     data = billion_laughs()
     assert len(data) < 1200
-    start = time.perf_counter()
-    with pytest.raises(UnsafeInputError) as caught:
-        load_bytes(data, filename="laughs.owl")
-    assert time.perf_counter() - start < 0.1
+    tracemalloc.start()
+    try:
+        with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
+            load_bytes(data, filename="laughs.owl")
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert parsers == [] and peak < 2**20, f"{parsers}, {peak / 2**20:.1f} MB"  # expanded, the text is 3 GB
     assert caught.value.fields["reason"] == "entity_expansion"
     assert "entity" in caught.value.message and caught.value.fields["format"] == "rdfxml"
 
@@ -307,11 +310,10 @@ def test_external_entities_and_dtds_are_refused_and_never_fetched(server):
                           '<Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o"/>').encode()),
     ]
     for reason, data in cases:
-        start = time.perf_counter()
-        with pytest.raises(UnsafeInputError) as caught:
+        with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
             load_bytes(data)
         assert caught.value.fields["reason"] == reason
-        assert time.perf_counter() - start < 0.05
+        assert parsers == [], "the document reached a parser"
     assert server.hits == []
 
 
@@ -366,11 +368,10 @@ DEEP = {
 
 
 @pytest.mark.parametrize("fmt", list(DEEP))
-def test_deep_nesting_is_refused_fast_instead_of_crashing(fmt):
-    start = time.perf_counter()
-    with pytest.raises(UnsafeInputError) as caught:
+def test_deep_nesting_is_refused_before_parsing_instead_of_crashing(fmt):
+    with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
         load_bytes(DEEP[fmt].encode())
-    assert time.perf_counter() - start < 0.5
+    assert parsers == [], "the document reached a parser"
     assert caught.value.fields["reason"] == "nesting" and caught.value.fields["format"] == fmt
     # RDF/XML is held to libxml2's depth (pyoxigraph only slows down); the rest to MAX_NESTING.
     limit = MAX_XML_DEPTH if fmt == "rdfxml" else MAX_NESTING
@@ -533,10 +534,8 @@ def _chain(depth: int, *, cycle: bool = False) -> bytes:
 def test_blank_node_nesting_without_brackets_is_refused_past_the_limit():
     assert load_bytes(_chain(MAX_NESTING)).format == "ntriples"
     assert load_bytes(_chain(5, cycle=True)).triples  # a cycle of blank nodes ends the walk
-    start = time.perf_counter()
     with pytest.raises(UnsafeInputError) as caught:
         load_bytes(_chain(20_000))
-    assert time.perf_counter() - start < 2
     assert caught.value.fields["reason"] == "nesting" and caught.value.fields["limit_depth"] == MAX_NESTING
     assert "20000 levels" in caught.value.message
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import re
-import time
 
 import pyhornedowl
 import pyoxigraph as ox
@@ -95,14 +94,10 @@ def drawn(page, ontology_id: str) -> None:
 # ---- graph
 
 
-def test_the_mixing_graph_is_drawn_with_its_legend_within_two_seconds(page):
-    start = time.perf_counter()
+def test_the_mixing_graph_is_drawn_with_its_legend(page):
+    # how soon it is drawn is benchmarks/browser.py's to measure
     page.goto("/", wait_until="commit")
-    page.wait_for_selector(READY, timeout=5000)
-    elapsed = time.perf_counter() - start
-    metrics = page.evaluate("window.graphView.metrics")
-    in_page = metrics["started"] + metrics["ready"]  # from navigation start, by the page's own clock
-    assert elapsed < 2.0 and in_page < 2000, f"ready {elapsed:.2f} s after navigation ({in_page:.0f} ms by the page's clock)"
+    page.wait_for_selector(READY)
     canvas = page.locator("[data-testid=graph] canvas")
     expect(canvas).to_be_visible()
     assert canvas.bounding_box()["width"] > 600

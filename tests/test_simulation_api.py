@@ -6,7 +6,6 @@ import json
 import multiprocessing
 import os
 import signal
-import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -15,23 +14,13 @@ import pytest
 from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.sim.jobs import SimulationJobs
+from probes import HANG_S, wait_until
 
 STIR = {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon", "container": "salad bowl"}
 
 
 def make_app(instance: Path, **config):
     return create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(instance), **config})
-
-
-def wait(client, url: str, until=("done", "failed"), timeout: float = 60.0) -> dict:
-    """Poll a simulation until its status is one of until; every answer must be a valid Simulation."""
-    deadline = time.monotonic() + timeout
-    while True:
-        body = client.get(url).get_json()
-        if body["status"] in until:
-            return body
-        assert time.monotonic() < deadline, f"still {body['status']} after {timeout} s"
-        time.sleep(0.05)
 
 
 @pytest.fixture(scope="module")
@@ -44,13 +33,12 @@ def flow(tmp_path_factory):
     body = posted.get_json()
     early = client.get(f"{body['status_url']}/snapshot.png")
     seen = []
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        status = client.get(body["status_url"]).get_json()
-        seen.append(status)
-        if status["status"] in ("done", "failed"):
-            break
-        time.sleep(0.05)
+
+    def finished() -> bool:
+        seen.append(client.get(body["status_url"]).get_json())
+        return seen[-1]["status"] in ("done", "failed")
+
+    wait_until(finished, "the simulation finishing", every_s=0.05)
     yield {"instance": instance, "app": app, "client": client, "posted": posted, "early": early, "seen": seen,
            "final": seen[-1]}
     app.extensions["simulation_jobs"].close()
@@ -172,21 +160,17 @@ def test_a_full_queue_answers_429_with_the_limit(tmp_path, validate):
 
 
 def test_a_killed_worker_fails_its_job_and_the_next_job_still_runs(tmp_path):
-    jobs = SimulationJobs(tmp_path / "simulations", workers=1, max_queued=4, timeout_s=60)
+    jobs = SimulationJobs(tmp_path / "simulations", workers=1, max_queued=4, timeout_s=HANG_S)
     from mixing_kb import infer
 
     inference = infer(**STIR)
     try:
         victim = jobs.submit(inference, {"repetitions": 3})
         after = jobs.submit(inference, {"repetitions": 1})
-        deadline = time.monotonic() + 30
-        while jobs.get(victim)["progress"] <= 0.1:  # well inside the run, past the worker's start
-            assert time.monotonic() < deadline
-            time.sleep(0.02)
+        # well inside the run, past the worker's start
+        wait_until(lambda: jobs.get(victim)["progress"] > 0.1, "the first job running past 10 %", every_s=0.02)
         os.kill(jobs.worker_pid(victim), signal.SIGKILL)
-        while jobs.get(after)["status"] not in ("done", "failed"):
-            assert time.monotonic() < deadline + 30
-            time.sleep(0.05)
+        wait_until(lambda: jobs.get(after)["status"] in ("done", "failed"), "the next job finishing", every_s=0.05)
     finally:
         jobs.close()
     killed = jobs.get(victim)
@@ -202,10 +186,7 @@ def test_a_worker_past_its_time_limit_is_stopped_and_failed(tmp_path):
 
     try:
         job = jobs.submit(infer(**STIR), {})
-        deadline = time.monotonic() + 20
-        while jobs.get(job)["status"] not in ("done", "failed"):
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        wait_until(lambda: jobs.get(job)["status"] in ("done", "failed"), "the job ending", every_s=0.05)
     finally:
         jobs.close()
     error = jobs.get(job)["error"]

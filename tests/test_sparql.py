@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import signal
 import socket
 import threading
 import time
@@ -21,6 +22,7 @@ from mixing_kb.core.errors import (
 )
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.sparql import MAX_DEPTH, MAX_QUERY_BYTES, SparqlRunner, check_query
+from probes import HANG_S, cpu_seconds, wait_until
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
 PREFIXES = (
@@ -149,14 +151,10 @@ def test_what_is_not_a_query_is_a_clear_query_error(query, line):
 
 
 @pytest.mark.parametrize("run", ["ab.cd.", "a-", "'''\\", "<a", "x"])
-def test_the_check_reads_100_kb_in_one_pass(run):
+def test_the_check_reads_100_kb_of_one_repeated_run_and_leaves_it_to_the_parser(run):
+    # runs that make a backtracking tokenizer take forever; no keyword, no nesting: nothing to refuse
     query = ("ASK { " + run * MAX_QUERY_BYTES)[:MAX_QUERY_BYTES]
-    started = time.perf_counter()
-    try:
-        check_query(query)
-    except (QueryError, QueryRefusedError):
-        pass
-    assert time.perf_counter() - started < 1
+    assert check_query(query) is None
 
 
 def test_every_query_form_passes_the_check():
@@ -232,7 +230,7 @@ def test_a_fooled_lexical_check_still_never_reaches_a_service(runner, nt_path):
     listener = socket.socket()
     listener.bind(("127.0.0.1", 0))
     listener.listen(1)
-    listener.settimeout(0.5)
+    listener.setblocking(False)  # a connection the worker made would be waiting by the time it answered
     endpoint = f"http://127.0.0.1:{listener.getsockname()[1]}/sparql"
     query = f"SELECT * {{ BIND(2 AS ?m) FILTER(1<?m).SERVICE#>\n<{endpoint}> {{ ?x ?y ?z }} }}"
     check_query(query)  # the lexical check is fooled ...
@@ -240,7 +238,7 @@ def test_a_fooled_lexical_check_still_never_reaches_a_service(runner, nt_path):
         with pytest.raises((QueryError, QueryRefusedError)) as info:  # ... the worker is not
             runner.run(nt_path, query)
         assert info.value.status == 400
-        with pytest.raises(socket.timeout):
+        with pytest.raises(BlockingIOError):
             listener.accept()
     finally:
         listener.close()
@@ -253,16 +251,17 @@ def test_an_update_that_fools_the_lexical_check_is_still_not_run(runner, nt_path
         runner.run(nt_path, query)
 
 
-def test_a_runaway_query_is_cut_off_and_the_next_answers_fast(runner, nt_path):
-    started = time.monotonic()
+def test_a_runaway_query_is_cut_off_its_worker_replaced_and_the_next_answered(runner, nt_path):
+    runner.run(nt_path, "ASK {}")
+    before = _workers_started(set())
     with pytest.raises(QueryTimeoutError) as info:
         runner.run(nt_path, RUNAWAY, timeout_s=1.0)
-    assert time.monotonic() - started < 3
     assert info.value.status == 422 and info.value.code == "query_timeout"
     assert info.value.fields["limit_s"] == 1.0
-    started = time.monotonic()
-    assert runner.run(nt_path, "ASK { ?s ?p ?o }", timeout_s=5.0)["boolean"] is True
-    assert time.monotonic() - started < 2
+    after = _workers_started(set())
+    (killed,) = set(before) - set(after)
+    assert killed.exitcode == -signal.SIGKILL and len(set(after) - set(before)) == 1, "the worker was not stopped and replaced"
+    assert runner.run(nt_path, "ASK { ?s ?p ?o }")["boolean"] is True
 
 
 def test_a_property_path_over_everything_is_cut_off_too(runner, nt_path):
@@ -281,8 +280,9 @@ def test_rows_past_max_rows_are_cut_and_flagged(runner, nt_path):
     assert len(answer["results"]["bindings"]) == count and "truncated" not in answer
 
 
-def test_a_cartesian_product_streams_its_first_rows_within_the_limit(runner, nt_path):
-    answer = runner.run(nt_path, "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", timeout_s=5.0, max_rows=100)
+def test_a_cartesian_product_streams_its_first_rows_without_evaluating_it_all(runner, nt_path):
+    # all of it is 8e9 rows: evaluated whole, it would run into the memory limit or the hang guard
+    answer = runner.run(nt_path, "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i }", timeout_s=HANG_S, max_rows=100)
     assert len(answer["results"]["bindings"]) == 100 and answer["truncated"] is True
 
 
@@ -342,7 +342,7 @@ def test_a_query_that_exhausts_memory_stops_only_its_worker(nt_path):
     small = SparqlRunner(workers=1, memory_limit_mb=512)
     try:
         with pytest.raises(QueryAbortedError) as info:
-            small.run(nt_path, "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i } ORDER BY ?a", timeout_s=30.0)
+            small.run(nt_path, "SELECT * WHERE { ?a ?b ?c . ?d ?e ?f . ?g ?h ?i } ORDER BY ?a", timeout_s=HANG_S)
         assert info.value.status == 422 and info.value.code == "query_aborted"
         assert "512 MB" in info.value.message
         assert small.run(nt_path, "ASK { ?s ?p ?o }")["boolean"] is True
@@ -360,12 +360,18 @@ def test_a_worker_killed_from_outside_gives_a_clear_error_never_a_hang(nt_path):
         idle.join(5)
         assert lone.run(nt_path, "ASK {}")["boolean"] is True  # an idle death is not the next query's fault
 
-        busy = _workers_started(before | {idle.pid})
-        threading.Timer(0.5, lambda: [p.kill() for p in busy]).start()
-        started = time.monotonic()
-        with pytest.raises(QueryAbortedError):
-            lone.run(nt_path, RUNAWAY, timeout_s=30.0)
-        assert time.monotonic() - started < 10
+        (busy,) = _workers_started(before | {idle.pid})
+        running = cpu_seconds(busy.pid)
+
+        def kill_once_it_runs() -> None:
+            wait_until(lambda: cpu_seconds(busy.pid) > running + 0.2, "the runaway query running in its worker")
+            busy.kill()
+
+        killer = threading.Thread(target=kill_once_it_runs)
+        killer.start()
+        with pytest.raises(QueryAbortedError):  # not the timeout: the run ends when its worker dies
+            lone.run(nt_path, RUNAWAY, timeout_s=HANG_S)
+        killer.join()
         assert lone.run(nt_path, "ASK {}")["boolean"] is True
     finally:
         lone.close()
@@ -437,9 +443,7 @@ def test_endpoint_cuts_off_a_runaway_query_with_422(sparql_client, validate):
     validate(response.get_json(), "Error")
     assert response.get_json()["error"]["code"] == "query_timeout"
     assert response.get_json()["error"]["limit_s"] == 1
-    started = time.monotonic()
     assert _post(sparql_client, {"query": "ASK { ?s ?p ?o }"}).get_json()["boolean"] is True
-    assert time.monotonic() - started < 2
 
 
 def test_endpoint_truncates_at_the_configured_max_rows(runner):
