@@ -166,6 +166,11 @@ def main(argv=None) -> int:
         (f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)", mid_p["seconds"] < 0.5),
         (f"at least 10x faster than the baseline ({mid_b['seconds'] / mid_p['seconds']:.1f}x)", mid_b["seconds"] / mid_p["seconds"] >= 10),
     ]
+    real = {name: results[name][0] for name in REAL if name in results and "parse_s" in results[name][0]}
+    if real:
+        slowest = max(real, key=lambda name: real[name]["parse_s"])
+        goals.append((f"each real ontology loaded in its own syntax in under 2 s (slowest {real[slowest]['parse_s']:.3f} s, "
+                      f"{slowest})", real[slowest]["parse_s"] < 2.0))
     if not args.quick:
         big_p, big_b = results["synthetic 50k classes (RDF/XML)"]
         goals += [
