@@ -279,6 +279,7 @@ class Uploader:
         self.process.send_signal(signal.SIGKILL)
         self.process.wait(timeout=HANG_S)
         self.reader.join(HANG_S)
+        self.process.stdout.close()
         return self.finished()
 
 
