@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import json
 import multiprocessing
 import os
 import random
@@ -39,7 +38,7 @@ from app import create_app  # noqa: E402
 from chromium import serve  # noqa: E402
 from mixing_kb.core.errors import QueryAbortedError, QueryError, QueryRefusedError, UnsafeInputError  # noqa: E402
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY  # noqa: E402
-from mixing_kb.core.ontologies.loading import MAX_NESTING, load_bytes  # noqa: E402
+from mixing_kb.core.ontologies.loading import load_bytes  # noqa: E402
 from mixing_kb.core.ontologies.sparql import MAX_QUERY_BYTES, SparqlRunner, check_query  # noqa: E402
 
 OWL = "http://www.w3.org/2002/07/owl#"
@@ -88,7 +87,7 @@ EXTERNAL = {
 
 
 def deep(fmt: str, depth: int = 5000) -> bytes:
-    """A document nesting depth levels, far past MAX_NESTING, in one syntax."""
+    """A document nesting depth levels (far past the loader's 64) in one syntax."""
     text = {
         "ofn": "Prefix(:=<http://x.org/>) Ontology(<http://x.org/o> SubClassOf(:A " + "ObjectIntersectionOf(:B " * depth
                + ":C" + ")" * depth + "))",
@@ -192,8 +191,10 @@ def answered(client, status: int, method: str, url: str, **kwargs):
 
 
 def upload(client, data: bytes, name: str, status: int):
-    return answered(client, status, "post", "/api/ontologies", data={"file": (io.BytesIO(data), name)},
-                    content_type="multipart/form-data")
+    def run():
+        response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), name)}, content_type="multipart/form-data")
+        assert response.status_code == status, (name, response.status_code, response.get_data()[:200])
+    return run
 
 
 def endless_body(app, declared: bool):
@@ -260,25 +261,28 @@ def runaway_then_ask(client, query: str) -> tuple[float, float]:
     return cut, time.perf_counter() - start
 
 
-def ask_beside_a_runaway(folder: Path) -> float:
-    """Seconds for an ASK while a runaway query keeps the other worker busy."""
+def ask_beside_a_runaway(folder: Path) -> tuple[float, float]:
+    """Seconds for an ASK while a runaway query holds a worker: with a second worker started for it, then already running."""
     app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(folder / "beside")})
+    ask = lambda: app.test_client().post("/api/ontologies/mixing/sparql", json=ASK).get_json()["boolean"]  # noqa: E731
     others = _workers()
     try:
-        app.test_client().post("/api/ontologies/mixing/sparql", json=ASK)
-        (busy,) = _workers() - others
-        idle = _cpu_seconds(busy)
-        slow = threading.Thread(target=app.test_client().post, args=("/api/ontologies/mixing/sparql",),
-                                kwargs={"json": {"query": RUNAWAY["cartesian count"]}})
-        slow.start()
-        while _cpu_seconds(busy) < idle + 0.2:
-            time.sleep(0.01)
-        start = time.perf_counter()
-        assert app.test_client().post("/api/ontologies/mixing/sparql", json=ASK).get_json()["boolean"] is True
-        took = time.perf_counter() - start
-        os.kill(busy, 9)
-        slow.join()
-        return took
+        assert ask() is True  # one worker started
+        took = []
+        for _ in range(2):
+            cpu = {pid: _cpu_seconds(pid) for pid in _workers() - others}
+            slow = threading.Thread(target=app.test_client().post, args=("/api/ontologies/mixing/sparql",),
+                                    kwargs={"json": {"query": RUNAWAY["cartesian count"]}})
+            slow.start()
+            while not (busy := [pid for pid in cpu if _cpu_seconds(pid) > cpu[pid] + 0.2]):
+                time.sleep(0.01)
+            start = time.perf_counter()
+            assert ask() is True
+            took.append(time.perf_counter() - start)
+            os.kill(busy[0], 9)  # its replacement starts at once
+            slow.join()
+            assert ask() is True and ask() is True  # both workers running again
+        return took[0], took[1]
     finally:
         app.extensions["sparql_runner"].close()
 
@@ -376,8 +380,10 @@ def main(argv=None) -> int:
             case("next", "the next ASK after it", max(a for _, a in runs), 2.0)
     finally:
         limited.extensions["sparql_runner"].close()
-    case("beside", "an ASK while a runaway query holds the other worker",
-         max(ask_beside_a_runaway(folder / str(i)) for i in range(repeat)), 2.0)
+    beside = [ask_beside_a_runaway(folder / str(i)) for i in range(repeat)]
+    print(f"  {'an ASK beside a runaway, its worker started for it':58}{max(cold for cold, _ in beside) * 1000:10.1f} ms"
+          "   (a worker's start-up)")
+    case("beside", "an ASK beside a runaway, on a worker already running", max(warm for _, warm in beside), 2.0)
     store = limited.extensions["ontology_store"]
     path = store.ntriples_path("mixing")
     case("killed", "a query whose worker is killed 0.5 s in: its error", max(killed_mid_query(path) for _ in range(repeat)), 10.0)
