@@ -1,0 +1,96 @@
+"""Atomic files and folders: a reader sees the old version or the whole new one, never a part.
+
+    >>> write_atomic(path, b"data")                        # bytes
+    >>> write_atomic(path, lambda f: f.write(b"data"))     # or a function writing to the open file
+    >>> with atomic_folder(root / "new") as tmp:           # a folder filled, then renamed into place
+    ...     write_atomic(tmp / "a", b"...")
+
+Temporaries are named ``.tmp-*`` beside their target, so that one glob finds what a crash left.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import BinaryIO
+
+__all__ = ["TEMPORARY_PREFIX", "write_atomic", "atomic_folder", "sync_folder"]
+
+TEMPORARY_PREFIX = ".tmp-"
+
+
+def write_atomic(
+    path: str | os.PathLike,
+    content: bytes | Callable[[BinaryIO], object],
+    *,
+    mode: int = 0o666,
+    exclusive: bool = False,
+) -> None:
+    """Write content to path through a fsynced temporary file renamed into place, then fsync the folder.
+
+    mode applies to a new file as for open() (less the umask). With exclusive, an existing path is left
+    as it is and FileExistsError raised, so that processes racing to make one file all read the same.
+    """
+    path = Path(path)
+    tmp, fd = _temporary(path, mode)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            if callable(content):
+                content(f)
+            else:
+                f.write(content)
+            f.flush()
+            os.fsync(f.fileno())
+        if exclusive:
+            os.link(tmp, path)  # unlike a rename, fails when path exists
+            tmp.unlink()
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    sync_folder(path.parent)
+
+
+@contextmanager
+def atomic_folder(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary folder beside path to fill; renamed to path if the block succeeds, removed if not."""
+    path = Path(path)
+    tmp = Path(tempfile.mkdtemp(prefix=TEMPORARY_PREFIX, dir=path.parent))
+    try:
+        yield tmp
+        sync_folder(tmp)
+        os.rename(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    sync_folder(path.parent)
+
+
+def sync_folder(path: str | os.PathLike) -> None:
+    """Make the renames inside a folder durable; a no-op where folders cannot be opened."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _temporary(path: Path, mode: int) -> tuple[Path, int]:
+    """A new temporary file beside path, opened for writing: its path and descriptor."""
+    while True:
+        tmp = path.with_name(f"{TEMPORARY_PREFIX}{path.name[:64]}-{secrets.token_hex(6)}")
+        try:
+            return tmp, os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), mode)
+        except FileExistsError:
+            continue
