@@ -86,6 +86,14 @@ class MixingError(Exception):
     def to_dict(self) -> dict[str, Any]:
         return {"error": {"code": self.code, "message": self.message, **self.fields}}
 
+    def __reduce__(self):
+        # with its fields, which the default pickling of exceptions drops: worker processes send errors whole
+        return _rebuild, (type(self), self.message, self.fields)
+
+
+def _rebuild(cls: type[MixingError], message: str, fields: dict[str, Any]) -> MixingError:
+    return cls(message, **fields)
+
 
 class RequestError(MixingError):
     """The request is malformed: a missing field, a wrong type, an unknown option."""
