@@ -7,21 +7,24 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import Any, Sequence
 
 from .core import errors
+from .core.cache import Cache
 from .core.errors import MixingError
 from .core.knowledge import DEFAULT_ONTOLOGY, Engine, InferenceRequest, KnowledgeBase
 
 __all__ = ["infer", "engine", "Engine", "InferenceRequest", "KnowledgeBase", "MixingError", "errors"]
 
 
-@lru_cache(maxsize=4)
+_ENGINES: Cache[Path, Engine] = Cache(4)
+
+
 def engine(ontology: str | Path = DEFAULT_ONTOLOGY) -> Engine:
     """The inference engine of an ontology file, built once per file."""
-    return Engine(KnowledgeBase.from_file(ontology))
+    path = Path(ontology)
+    return _ENGINES.get_or_build(path, lambda: Engine(KnowledgeBase.from_file(path)))
 
 
 def infer(

@@ -9,38 +9,31 @@ restart finds every finished job as it was.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import re
 import secrets
+import shutil
 import threading
 import time
-from collections import deque
+from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
 from mixing_kb.core.errors import (
     MixingError,
     QueueFullError,
+    SimulationError,
     SimulationNotFoundError,
     SimulationNotReadyError,
     SimulationTimeoutError,
     WorkerDiedError,
 )
+from mixing_kb.core.files import write_atomic
+from mixing_kb.core.workers import Died, QueueFull, TimedOut, WorkerPool, report
 
 STATUSES = ("queued", "running", "done", "failed")
 FILES = ("snapshot.png", "trajectory.svg", "planned.csv", "executed.csv")
 _ID = re.compile(r"^[A-Za-z0-9_-]{22}$")
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write data to path so that readers see the old file or the whole new one, never a part."""
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def write_run(folder: Path, files: dict[str, bytes]) -> None:
@@ -52,23 +45,21 @@ def write_run(folder: Path, files: dict[str, bytes]) -> None:
     write_atomic(folder / "result.json", files["result.json"])
 
 
-def _work(folder: str, inference: dict, settings: dict, conn) -> None:
-    """The worker process: run one simulation, write its files, tell the server how it went."""
+def _work(folder: str) -> None:
+    """In a worker process: run the simulation of a job folder and write its files, reporting progress on the way."""
     from .plan import Settings, simulate
 
     def progress(fraction: float, phase: str) -> None:
-        conn.send(("progress", float(fraction), phase))
+        report((float(fraction), phase))
 
     try:
-        run = simulate(inference, Settings(**settings), progress=progress)
+        job = json.loads((Path(folder) / "job.json").read_text(encoding="utf-8"))
+        run = simulate(job["inference"], Settings(**job["settings"]), progress=progress)
         write_run(Path(folder), run.files())
-        conn.send(("done",))
-    except MixingError as exc:
-        conn.send(("failed", exc.to_dict()["error"]))
+    except MixingError:
+        raise
     except Exception as exc:  # noqa: BLE001 - whatever pybullet raises, the job must end with a reason
-        conn.send(("failed", {"code": "simulation_failed", "message": f"The simulation stopped: {type(exc).__name__}: {exc}"}))
-    finally:
-        conn.close()
+        raise SimulationError(f"The simulation stopped: {type(exc).__name__}: {exc}") from None
 
 
 def _alive(pid: int) -> bool:
@@ -92,13 +83,11 @@ class SimulationJobs:
         self.workers = max(1, int(workers))
         self.max_queued = int(max_queued)
         self.timeout_s = float(timeout_s)
-        self._context = multiprocessing.get_context("spawn")
+        # a process of its own for each run: nothing of one pybullet run is left for the next
+        self._pool = WorkerPool(_work, workers=self.workers, max_queued=self.max_queued, name="simulation-worker",
+                                tasks_per_worker=1)
         self._lock = threading.Lock()
-        self._wake = threading.Condition(self._lock)
-        self._queue: deque[str] = deque()
-        self._processes: dict[str, Any] = {}
-        self._threads: list[threading.Thread] = []
-        self._closed = False
+        self._running: dict[str, dict[str, Any]] = {}  # job id → the worker's pid and the progress so far
         self._recover()
 
     # ---- asking
@@ -107,11 +96,6 @@ class SimulationJobs:
         """Queue one simulation of an inference answer; QueueFullError when max_queued are waiting already."""
         settings = dict(settings or {})
         with self._lock:
-            if len(self._queue) >= self.max_queued:
-                raise QueueFullError(
-                    f"{len(self._queue)} simulations are waiting already, as many as this server queues; "
-                    "try again when one has finished.", limit=self.max_queued,
-                )
             job_id = secrets.token_urlsafe(16)
             folder = self.root / job_id
             folder.mkdir()
@@ -119,9 +103,18 @@ class SimulationJobs:
                 {"inference": inference, "settings": settings, "created": time.time()}, ensure_ascii=False
             ).encode())
             self._set(job_id, status="queued", progress=0.0)
-            self._queue.append(job_id)
-            self._start_threads()
-            self._wake.notify()
+            try:
+                future = self._pool.submit(
+                    (str(folder),), timeout_s=self.timeout_s,
+                    on_start=lambda pid: self._started(job_id, pid), on_message=lambda m: self._progress(job_id, *m),
+                )
+            except QueueFull as exc:
+                shutil.rmtree(folder, ignore_errors=True)
+                raise QueueFullError(
+                    f"{exc.limit} simulations are waiting already, as many as this server queues; "
+                    "try again when one has finished.", limit=self.max_queued,
+                ) from None
+        future.add_done_callback(lambda f: self._finished(job_id, f))
         return job_id
 
     def get(self, job_id: str) -> dict[str, Any]:
@@ -149,19 +142,11 @@ class SimulationJobs:
     def worker_pid(self, job_id: str) -> int | None:
         """The process id of the worker running job_id, while it runs."""
         with self._lock:
-            proc = self._processes.get(job_id)
-            return proc.pid if proc is not None else None
+            return self._running.get(job_id, {}).get("pid")
 
     def close(self) -> None:
-        """Stop taking jobs, kill the running workers and wait for the threads."""
-        with self._lock:
-            self._closed = True
-            procs = list(self._processes.values())
-            self._wake.notify_all()
-        for proc in procs:
-            proc.kill()
-        for thread in self._threads:
-            thread.join(timeout=10)
+        """Kill the running workers (their jobs fail) and wait for them; queued jobs stay queued."""
+        self._pool.close()
 
     # ---- status files
 
@@ -197,77 +182,34 @@ class SimulationJobs:
 
     # ---- running
 
-    def _start_threads(self) -> None:
-        while len(self._threads) < self.workers:
-            thread = threading.Thread(target=self._loop, name=f"simulation-{len(self._threads)}", daemon=True)
-            self._threads.append(thread)
-            thread.start()
-
-    def _loop(self) -> None:
-        while True:
-            with self._lock:
-                while not self._queue and not self._closed:
-                    self._wake.wait()
-                if self._closed:
-                    return
-                job_id = self._queue.popleft()
-            try:
-                self._run(job_id)
-            except Exception as exc:  # noqa: BLE001 - one broken job folder must not stop the queue
-                self._set(job_id, status="failed", error={"code": "simulation_failed", "message": f"The job could not run: {exc}"})
-
-    def _run(self, job_id: str) -> None:
-        folder = self.root / job_id
-        job = json.loads((folder / "job.json").read_text(encoding="utf-8"))
-        receive, send = self._context.Pipe(duplex=False)
-        proc = self._context.Process(
-            target=_work, args=(str(folder), job["inference"], job["settings"], send), name=f"simulation {job_id}", daemon=True,
-        )
+    def _started(self, job_id: str, pid: int) -> None:
         with self._lock:
-            if self._closed:
-                return
-            proc.start()
-            self._processes[job_id] = proc
-        send.close()  # the worker holds the only writing end now: its end means EOF here
-        self._set(job_id, status="running", progress=0.0, pid=proc.pid, started=time.time())
-        deadline = time.monotonic() + self.timeout_s
-        outcome: tuple | None = None
-        progress = 0.0
-        try:
-            while outcome is None:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    proc.kill()
-                    error = SimulationTimeoutError(
-                        f"The simulation ran past its limit of {self.timeout_s:g} s and was stopped.", limit_s=self.timeout_s,
-                    )
-                    outcome = ("failed", error.to_dict()["error"])
-                    break
-                if not receive.poll(min(left, 0.5)):
-                    continue
-                try:
-                    message = receive.recv()
-                except (EOFError, OSError):
-                    break
-                if message[0] == "progress":
-                    progress = max(progress, min(1.0, message[1]))
-                    self._set(job_id, progress=round(progress, 4), phase=message[2])
-                else:
-                    outcome = message
-        finally:
-            receive.close()
-            proc.join(timeout=10)
-            if proc.is_alive():
-                proc.kill()
-                proc.join()
-            with self._lock:
-                self._processes.pop(job_id, None)
-        if outcome is None:
-            code = proc.exitcode
-            how = f"was killed by signal {-code}" if code is not None and code < 0 else f"exited with status {code}"
-            error = WorkerDiedError(f"The worker process {how} before the simulation finished.", exit_code=code)
-            outcome = ("failed", error.to_dict()["error"])
-        if outcome[0] == "done" and (folder / "result.json").exists():
+            self._running[job_id] = {"pid": pid, "progress": 0.0}
+        self._set(job_id, status="running", progress=0.0, pid=pid, started=time.time())
+
+    def _progress(self, job_id: str, fraction: float, phase: str) -> None:
+        with self._lock:
+            running = self._running.setdefault(job_id, {"progress": 0.0})
+            running["progress"] = progress = max(running["progress"], min(1.0, fraction))
+        self._set(job_id, progress=round(progress, 4), phase=phase)
+
+    def _finished(self, job_id: str, future: Future) -> None:
+        with self._lock:
+            self._running.pop(job_id, None)
+        if future.cancelled():
+            return  # closed before it ran: left queued, as a restart finds it
+        exc = future.exception()
+        if exc is None and (self.root / job_id / "result.json").exists():
             self._set(job_id, status="done", progress=1.0, phase="done", error=None)
-        else:
-            self._set(job_id, status="failed", error=outcome[1] if len(outcome) > 1 else None)
+            return
+        if isinstance(exc, TimedOut):
+            exc = SimulationTimeoutError(
+                f"The simulation ran past its limit of {self.timeout_s:g} s and was stopped.", limit_s=self.timeout_s,
+            )
+        elif isinstance(exc, Died):
+            exc = WorkerDiedError(f"The worker process {exc} before the simulation finished.", exit_code=exc.exit_code)
+        elif exc is None:
+            exc = SimulationError("The simulation ended without writing its result.")
+        elif not isinstance(exc, MixingError):
+            exc = SimulationError(f"The job could not run: {type(exc).__name__}: {exc}")
+        self._set(job_id, status="failed", error=exc.to_dict()["error"])

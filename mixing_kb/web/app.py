@@ -13,6 +13,7 @@ from flask import Flask
 
 import mixing_kb
 from mixing_kb.core.errors import MixingError
+from mixing_kb.core.files import write_atomic
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
 from mixing_kb.core.ontologies.sparql import SparqlRunner
 from mixing_kb.core.ontologies.explorer import Explorer
@@ -78,18 +79,10 @@ def create_app(test_config: dict | None = None) -> Flask:
 def _secret_key(path: Path) -> str:
     """The instance's session key, made at first start and kept in a file only its owner reads."""
     if not path.exists():
-        tmp = path.with_name(f".{path.name}-{secrets.token_hex(4)}")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-        with os.fdopen(fd, "w") as f:
-            f.write(secrets.token_hex(32))
-            f.flush()
-            os.fsync(f.fileno())
         try:
-            os.link(tmp, path)  # fails if another process made the key first; then its key is used
+            write_atomic(path, secrets.token_hex(32).encode(), mode=0o600, exclusive=True)
         except FileExistsError:
-            pass
-        finally:
-            tmp.unlink()
+            pass  # another process made the key first: its key is the one used
     return path.read_text().strip()
 
 

@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import orjson
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
+from ..cache import Cache
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
 from .query_builder import QueryBuilder
@@ -47,40 +46,25 @@ class Explored:
 class Explorer:
     """Builds and caches the Explored of each ontology in a store, keyed by id and version."""
 
-    def __init__(self, store, *, size: int = 8) -> None:
+    def __init__(self, store, *, size: int = 8, max_elements: int = 400_000) -> None:
         self.store = store
         self.size = size
-        self._cache: OrderedDict[tuple, Explored] = OrderedDict()
-        self._lock = threading.Lock()
-        self._building: dict[tuple, threading.Lock] = {}
+        # weighed by nodes and edges, some 1.5 kB each with their index and JSON: 400,000 fill about 600 MB
+        self._cache: Cache[tuple, Explored] = Cache(
+            size, maxweight=max_elements, weigh=lambda e: len(e.graph.nodes) + len(e.graph.edges)
+        )
 
     def get(self, ontology_id: str) -> Explored:
         """The explored ontology; raises the store's OntologyNotFoundError for unknown ids."""
         record = self.store.get(ontology_id)
         key = (ontology_id, getattr(record, "created", None))
-        with self._lock:
-            hit = self._cache.get(key)
-            if hit is not None:
-                self._cache.move_to_end(key)
-                return hit
-            building = self._building.setdefault(key, threading.Lock())
-        with building:  # one build per ontology at a time; others wait for it
-            with self._lock:
-                hit = self._cache.get(key)
-                if hit is not None:
-                    return hit
-            graph = build_graph(self.store.triples(ontology_id), groups="mixing" if ontology_id == "mixing" else None)
-            explored = Explored(graph, ClassIndex(graph), QueryBuilder(graph))
-            with self._lock:
-                self._cache[key] = explored
-                self._building.pop(key, None)
-                while len(self._cache) > self.size:
-                    self._cache.popitem(last=False)
-            return explored
+        return self._cache.get_or_build(key, lambda: self._explore(ontology_id))  # one build per key at a time
 
     def forget(self, ontology_id: str) -> None:
-        with self._lock:
-            for key in [k for k in self._cache if k[0] == ontology_id]:
-                del self._cache[key]
+        self._cache.discard(lambda key: key[0] == ontology_id)
+
+    def _explore(self, ontology_id: str) -> Explored:
+        graph = build_graph(self.store.triples(ontology_id), groups="mixing" if ontology_id == "mixing" else None)
+        return Explored(graph, ClassIndex(graph), QueryBuilder(graph))
 
 

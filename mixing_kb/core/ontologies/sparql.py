@@ -19,19 +19,15 @@ program's main module must keep its start-up under ``if __name__ == "__main__":`
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import re
 import signal
-import threading
-import weakref
-from collections import OrderedDict
 from itertools import islice
 from typing import Any
 
 import pyoxigraph as ox
 
-from .. import errors
+from ..cache import Cache
 from ..errors import (
     MixingError,
     OntologyNotFoundError,
@@ -40,6 +36,8 @@ from ..errors import (
     QueryRefusedError,
     QueryTimeoutError,
 )
+from ..namespaces import XSD
+from ..workers import Died, TimedOut, WorkerPool
 
 __all__ = ["SparqlRunner", "check_query"]
 
@@ -48,7 +46,7 @@ MAX_DEPTH = 200  # pyoxigraph's parser overflows its stack near 5000 nested brac
 
 _FORMS = ("SELECT", "ASK", "CONSTRUCT", "DESCRIBE")
 _UPDATES = frozenset({"INSERT", "DELETE", "LOAD", "CLEAR", "CREATE", "DROP", "COPY", "MOVE", "ADD"})
-_XSD_STRING = "http://www.w3.org/2001/XMLSchema#string"
+_XSD_STRING = XSD + "string"
 _TRIPLE_VARS = ("subject", "predicate", "object")
 
 _TOKEN = re.compile(
@@ -170,49 +168,37 @@ def _next_head(state: str | None, kind: str, value: str) -> str | None:
 # ---- the worker process
 
 
-def _serve(conn, memory_limit_mb: int | None, max_stores: int) -> None:
-    """A worker's life: answer jobs from the parent until it closes the pipe."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    if memory_limit_mb:
-        try:
-            import resource
-
-            limit = memory_limit_mb * 1024 * 1024
-            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-        except (ImportError, ValueError, OSError):
-            pass  # no address-space limit on this platform; the time limit still holds
-    stores: OrderedDict[tuple, ox.Store] = OrderedDict()
-    conn.send(("ready",))
-    while True:
-        try:
-            path, key, query, max_rows = conn.recv()
-        except EOFError:
-            return
-        try:
-            reply = ("ok", _answer(_store(stores, max_stores, path, key), query, max_rows))
-        except MixingError as exc:
-            reply = ("error", type(exc).__name__, exc.message, exc.fields)
-        except Exception as exc:  # anything else is a bug, reported rather than killing the worker
-            reply = ("failed", f"{type(exc).__name__}: {exc}")
-        conn.send(reply)
+_stores: Cache[tuple, ox.Store] | None = None  # in a worker: the stores of the files it was asked about
 
 
-def _store(stores: OrderedDict, max_stores: int, path: str, key: tuple) -> ox.Store:
+def _open_stores(size: int) -> None:
+    global _stores
+    _stores = Cache(size)
+
+
+def _run(path: str, key: tuple, query: str, max_rows: int) -> dict[str, Any]:
+    """One query, in a worker; any error but ours is a bug, reported rather than killing the worker."""
+    try:
+        return _answer(_store(path, key), query, max_rows)
+    except MixingError:
+        raise
+    except Exception as exc:
+        raise MixingError(f"The query failed in its worker process: {type(exc).__name__}: {exc}.") from None
+
+
+def _store(path: str, key: tuple) -> ox.Store:
     """The in-memory store of an N-Triples file, from the LRU or loaded now."""
-    if key in stores:
-        stores.move_to_end(key)
-        return stores[key]
-    for stale in [k for k in stores if k[0] == path]:
-        del stores[stale]
+    store = _stores.get(key)
+    if store is not None:
+        return store
+    _stores.discard(lambda k: k[0] == path)  # an older version of the file
     store = ox.Store()
     try:
         store.load(path=path, format=ox.RdfFormat.N_TRIPLES)
     except (SyntaxError, OSError) as exc:
         detail = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc  # no server paths
         raise MixingError(f"The ontology's N-Triples file could not be loaded: {detail}.") from exc
-    stores[key] = store
-    while len(stores) > max_stores:
-        stores.popitem(last=False)
+    _stores.put(key, store)
     return store
 
 
@@ -279,71 +265,7 @@ def _term(term) -> dict[str, Any]:
     return {"type": "triple", "value": {n: _term(getattr(term, n)) for n in _TRIPLE_VARS}}
 
 
-# ---- the pool in the parent
-
-
-class _Worker:
-    """One worker process and the parent's end of its pipe; used by one thread at a time."""
-
-    def __init__(self, context, memory_limit_mb: int | None, max_stores: int) -> None:
-        self.memory_limit_mb = memory_limit_mb
-        self.conn, child = context.Pipe()
-        self.process = context.Process(
-            target=_serve, args=(child, memory_limit_mb, max_stores), name="sparql-worker", daemon=True
-        )
-        self.process.start()
-        child.close()  # so that the worker's death reads as EOF here
-        self.ready = False
-
-    def wait_ready(self, timeout_s: float) -> None:
-        if self.ready:
-            return
-        try:
-            if self.conn.poll(timeout_s) and self.conn.recv() == ("ready",):
-                self.ready = True
-                return
-        except (EOFError, OSError):
-            pass
-        raise MixingError(
-            f"The SPARQL worker process did not start within {timeout_s:g} s (exit code {self.process.exitcode}); "
-            "a main module that does work on import needs an if __name__ == '__main__' guard."
-        )
-
-    def ask(self, job: tuple, timeout_s: float) -> tuple:
-        try:
-            self.conn.send(job)
-            if self.conn.poll(timeout_s):
-                return self.conn.recv()
-        except (EOFError, OSError) as exc:
-            raise self._died() from exc
-        raise QueryTimeoutError(
-            f"The query ran past its time limit of {timeout_s:g} s and was stopped.", limit_s=timeout_s
-        )
-
-    def _died(self) -> QueryAbortedError:
-        self.process.join(2)
-        code = self.process.exitcode
-        why = ""
-        if code == -signal.SIGABRT and self.memory_limit_mb:
-            why = f", most likely by needing more than its {self.memory_limit_mb} MB of memory"
-        elif code == -signal.SIGSEGV:
-            why = ", most likely by nesting too deeply for the parser"
-        return QueryAbortedError(
-            f"The query stopped its worker process (exit code {code}){why}; it was not answered.",
-            limit_mb=self.memory_limit_mb, exit_code=code,
-        )
-
-    def kill(self) -> None:
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(5)
-        self.conn.close()
-
-
-def _kill_all(workers: set) -> None:
-    for worker in list(workers):
-        worker.kill()
-    workers.clear()
+# ---- in the parent
 
 
 class SparqlRunner:
@@ -359,15 +281,11 @@ class SparqlRunner:
     ) -> None:
         if workers < 1:
             raise ValueError("A SparqlRunner needs at least one worker.")
-        self._size = workers
         self._memory_limit_mb = memory_limit_mb
-        self._stores = stores_per_worker
-        self._start_timeout_s = start_timeout_s
-        self._context = multiprocessing.get_context("spawn")
-        self._cond = threading.Condition()
-        self._all: set[_Worker] = set()
-        self._idle: list[_Worker] = []
-        self._finalizer = weakref.finalize(self, _kill_all, self._all)
+        self._pool = WorkerPool(
+            _run, workers=workers, name="sparql-worker", initializer=_open_stores, initargs=(stores_per_worker,),
+            memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s,
+        )
 
     def run(self, path: str | os.PathLike, query: str, *, timeout_s: float = 10.0, max_rows: int = 10_000) -> dict[str, Any]:
         """The results of a read-only query on an N-Triples file, as SPARQL 1.1 JSON."""
@@ -380,61 +298,26 @@ class SparqlRunner:
             raise OntologyNotFoundError("The ontology's N-Triples file is gone; it may just have been deleted.") from exc
         name = str(path)
         key = (name, stat.st_mtime_ns, stat.st_size)
-        worker = self._acquire()
-        keep = replace = False
         try:
-            worker.wait_ready(self._start_timeout_s)  # starting a worker is not the query's time
-            replace = True
-            reply = worker.ask((name, key, query, max_rows), timeout_s)
-            keep = True
-        finally:
-            self._release(worker, keep=keep, replace=replace)
-        if reply[0] == "ok":
-            return reply[1]
-        if reply[0] == "error":
-            _, name, message, fields = reply
-            raise getattr(errors, name, MixingError)(message, **fields)
-        raise MixingError(f"The query failed in its worker process: {reply[1]}.")
+            return self._pool.run((name, key, query, max_rows), timeout_s=timeout_s)
+        except TimedOut:
+            raise QueryTimeoutError(
+                f"The query ran past its time limit of {timeout_s:g} s and was stopped.", limit_s=timeout_s
+            ) from None
+        except Died as exc:
+            raise self._aborted(exc.exit_code) from None
 
     def close(self) -> None:
         """Stop every worker; a later run starts fresh ones."""
-        with self._cond:
-            workers = list(self._all)
-            self._all.clear()
-            self._idle.clear()
-            self._cond.notify_all()
-        for worker in workers:
-            worker.kill()
+        self._pool.close()
 
-    def _spawn(self) -> _Worker:
-        worker = _Worker(self._context, self._memory_limit_mb, self._stores)
-        self._all.add(worker)
-        return worker
-
-    def _acquire(self) -> _Worker:
-        with self._cond:
-            while True:
-                while self._idle and not self._idle[-1].process.is_alive():
-                    # died while idle (killed from outside): not the next query's fault
-                    dead = self._idle.pop()
-                    self._all.discard(dead)
-                    dead.kill()
-                if self._idle:
-                    return self._idle.pop()
-                if len(self._all) < self._size:
-                    return self._spawn()
-                self._cond.wait()
-
-    def _release(self, worker: _Worker, *, keep: bool, replace: bool) -> None:
-        with self._cond:
-            if keep and worker in self._all:
-                self._idle.append(worker)
-                self._cond.notify()
-                return
-            self._all.discard(worker)
-        worker.kill()
-        with self._cond:
-            # start the replacement now, so that the next query does not wait for it to boot
-            if replace and len(self._all) < self._size:
-                self._idle.append(self._spawn())
-            self._cond.notify()
+    def _aborted(self, code: int | None) -> QueryAbortedError:
+        why = ""
+        if code == -signal.SIGABRT and self._memory_limit_mb:
+            why = f", most likely by needing more than its {self._memory_limit_mb} MB of memory"
+        elif code == -signal.SIGSEGV:
+            why = ", most likely by nesting too deeply for the parser"
+        return QueryAbortedError(
+            f"The query stopped its worker process (exit code {code}){why}; it was not answered.",
+            limit_mb=self._memory_limit_mb, exit_code=code,
+        )

@@ -16,45 +16,43 @@ import os
 import re
 import secrets
 import shutil
-import tempfile
 import threading
 import time
 import unicodedata
-from collections import OrderedDict
-from collections.abc import Callable, Iterable
-from typing import BinaryIO
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
 import pyoxigraph as ox
 
+from ..cache import Cache
 from ..errors import OntologyLockedError, OntologyNotFoundError
+from ..files import TEMPORARY_PREFIX, atomic_folder, sync_folder, write_atomic
 from ..knowledge.base import DEFAULT_ONTOLOGY
+from ..namespaces import OWL, RDF, RDFS, SWRL, XSD
 from .loading import Loaded, load_bytes
 
 __all__ = ["OntologyStore", "Record"]
 
 BUNDLED_ID = "mixing"
 _ID = re.compile(r"[A-Za-z0-9_-]{22}")
-_TMP = ".tmp-"
+_TMP = TEMPORARY_PREFIX
 _STALE_TMP_S = 3600
 
-_OWL = "http://www.w3.org/2002/07/owl#"
-_RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")
+_RDF_TYPE = ox.NamedNode(RDF + "type")
 _KINDS = {
-    "classes": {_OWL + "Class", "http://www.w3.org/2000/01/rdf-schema#Class"},
-    "individuals": {_OWL + "NamedIndividual"},
+    "classes": {OWL + "Class", RDFS + "Class"},
+    "individuals": {OWL + "NamedIndividual"},
     "object_properties": {
-        _OWL + t
+        OWL + t
         for t in ("ObjectProperty", "TransitiveProperty", "SymmetricProperty", "AsymmetricProperty",
                   "ReflexiveProperty", "IrreflexiveProperty", "InverseFunctionalProperty")
     },
-    "data_properties": {_OWL + "DatatypeProperty"},
-    "annotation_properties": {_OWL + "AnnotationProperty"},
+    "data_properties": {OWL + "DatatypeProperty"},
+    "annotation_properties": {OWL + "AnnotationProperty"},
 }
-_VOCABULARIES = (_OWL, "http://www.w3.org/1999/02/22-rdf-syntax-ns#", "http://www.w3.org/2000/01/rdf-schema#",
-                 "http://www.w3.org/2001/XMLSchema#", "http://www.w3.org/2003/11/swrl")
+_VOCABULARIES = (OWL, RDF, RDFS, XSD, SWRL)
 
 
 @dataclass(frozen=True)
@@ -92,12 +90,19 @@ class Record:
 class OntologyStore:
     """The bundled mixing ontology and the uploads under root, safe for concurrent requests."""
 
-    def __init__(self, root: str | os.PathLike, *, bundled: str | os.PathLike = DEFAULT_ONTOLOGY, cache_size: int = 8) -> None:
+    def __init__(
+        self,
+        root: str | os.PathLike,
+        *,
+        bundled: str | os.PathLike = DEFAULT_ONTOLOGY,
+        cache_size: int = 8,
+        cache_triples: int = 3_000_000,
+    ) -> None:
         self.root = Path(root)
         self.bundled = Path(bundled)
         self.root.mkdir(parents=True, exist_ok=True)
-        self._cache: OrderedDict[str, tuple[ox.Triple, ...]] = OrderedDict()
-        self._cache_size = cache_size
+        # about 160 bytes a triple: 3 million fill some 500 MB
+        self._cache: Cache[str, tuple[ox.Triple, ...]] = Cache(cache_size, maxweight=cache_triples, weigh=len)
         self._lock = threading.Lock()
         self._bundled_record: Record | None = None
         self._bundled_version: tuple[int, int] | None = None
@@ -140,19 +145,14 @@ class OntologyStore:
         """The ontology's triples, read from its data.nt and kept in a small LRU."""
         path = self.ntriples_path(id)
         key = f"{id}@{self.get(id).created}"
-        with self._lock:
-            hit = self._cache.get(key)
-            if hit is not None:
-                self._cache.move_to_end(key)
-                return list(hit)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return list(hit)
         try:
             triples = tuple(q.triple for q in ox.parse(path=str(path), format=ox.RdfFormat.N_TRIPLES))
         except FileNotFoundError:
             raise _not_found(id) from None
-        with self._lock:
-            self._cache[key] = triples
-            while len(self._cache) > self._cache_size:
-                self._cache.popitem(last=False)
+        self._cache.put(key, triples)
         return list(triples)
 
     def ntriples_path(self, id: str) -> Path:
@@ -185,10 +185,7 @@ class OntologyStore:
         meta = _meta(id, _display_name(filename), loaded, _now())
         self._write_folder(id, {"source": data}, loaded.triples, meta)
         record = Record._from_meta(meta)
-        with self._lock:  # the graph of a new upload is asked for next: spare it a re-read
-            self._cache[f"{id}@{record.created}"] = tuple(loaded.triples)
-            while len(self._cache) > self._cache_size:
-                self._cache.popitem(last=False)
+        self._cache.put(f"{id}@{record.created}", tuple(loaded.triples))  # its graph is asked for next
         return record
 
     def delete(self, id: str) -> None:
@@ -201,11 +198,9 @@ class OntologyStore:
             os.rename(folder, doomed)  # out of the listing in one step, then removed at leisure
         except FileNotFoundError:
             raise _not_found(id) from None
-        _fsync_dir(self.root)
+        sync_folder(self.root)
         shutil.rmtree(doomed, ignore_errors=True)
-        with self._lock:
-            for key in [k for k in self._cache if k.startswith(id + "@")]:
-                del self._cache[key]
+        self._cache.discard(lambda key: key.startswith(id + "@"))
 
     # ---- inside
 
@@ -236,7 +231,7 @@ class OntologyStore:
             meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created) | {"source_sha256": digest}
             folder.mkdir(exist_ok=True)
             _write_ntriples(folder / "data.nt", loaded.triples)
-            _write_atomic(folder / "meta.json", _json_bytes(meta))
+            write_atomic(folder / "meta.json", _json_bytes(meta))
         record = Record._from_meta(meta)
         with self._lock:
             self._bundled_record, self._bundled_version = record, version
@@ -244,18 +239,11 @@ class OntologyStore:
 
     def _write_folder(self, id: str, files: dict[str, bytes], triples: list[ox.Triple], meta: dict) -> None:
         """Write every file of an upload in a temporary folder, then rename it into place."""
-        tmp = Path(tempfile.mkdtemp(prefix=_TMP, dir=self.root))
-        try:
+        with atomic_folder(self.root / id) as tmp:
             for name, content in files.items():
-                _write_atomic(tmp / name, content)
+                write_atomic(tmp / name, content)
             _write_ntriples(tmp / "data.nt", triples)
-            _write_atomic(tmp / "meta.json", _json_bytes(meta))
-            _fsync_dir(tmp)
-            os.rename(tmp, self.root / id)
-            _fsync_dir(self.root)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+            write_atomic(tmp / "meta.json", _json_bytes(meta))
 
     def _remove_stale_temporaries(self) -> None:
         """Clear what crashed writes and interrupted deletes left behind, once they are old."""
@@ -327,37 +315,6 @@ def _json_bytes(value) -> bytes:
     return json.dumps(value, ensure_ascii=False, indent=1).encode("utf-8")
 
 
-def _write_atomic(path: Path, content: bytes | Callable[[BinaryIO], None]) -> None:
-    """Write a file (bytes, or a function writing to it) so that readers see the old content or the whole new one."""
-    fd, tmp = tempfile.mkstemp(prefix=_TMP, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            if callable(content):
-                content(f)
-            else:
-                f.write(content)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _write_ntriples(path: Path, triples: list[ox.Triple]) -> None:
     """Serialise triples as N-Triples into path, atomically, streaming rather than building the text first."""
-    _write_atomic(path, lambda f: ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES))
-
-
-def _fsync_dir(path: Path) -> None:
-    """Make a rename inside the folder durable; a no-op where folders cannot be opened."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+    write_atomic(path, lambda f: ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES))
