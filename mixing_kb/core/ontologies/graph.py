@@ -8,18 +8,15 @@ import hashlib
 import re
 from collections import defaultdict
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Iterable
 
 import pyoxigraph as ox
 
+from ..namespaces import DUL, MIX, OWL, RDF, RDFS, SKOS, SOMA, XSD
+from ..namespaces import local_name as _local
+
 __all__ = ["OntologyGraph", "build_graph", "Edge", "Node", "VIEWS"]
 
-RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
-RDFS = "http://www.w3.org/2000/01/rdf-schema#"
-OWL = "http://www.w3.org/2002/07/owl#"
-XSD = "http://www.w3.org/2001/XMLSchema#"
-SKOS = "http://www.w3.org/2004/02/skos/core#"
 IAO_DEFINITION = "http://purl.obolibrary.org/obo/IAO_0000115"
 
 TYPE, FIRST, REST, NIL = RDF + "type", RDF + "first", RDF + "rest", RDF + "nil"
@@ -56,28 +53,22 @@ EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass",
 VIEWS = ("classes", "individuals", "properties")
 _RELEVANT = frozenset(EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY})
 
-PREFIXES = (
-    "PREFIX rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#>\n"
-    "PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>\n"
-    "PREFIX owl: <http://www.w3.org/2002/07/owl#>\n"
-)
+PREFIXES = f"PREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX owl: <{OWL}>\n"
 
 # Colour groups of the bundled mixing ontology, by the root its classes descend from.
-MIXING_IRI = "http://www.ease-crc.org/ont/mixing"
-_MIX = "http://www.ease-crc.org/ont/mixing#"
-_SOMA = "http://www.ease-crc.org/ont/SOMA.owl#"
+MIXING_IRI = MIX.rstrip("#")
 MIXING_GROUPS = [
-    (_MIX + "LiquidIngredient", "liquid", "Liquid ingredients"),
-    (_MIX + "SemiLiquidIngredient", "semiliquid", "Semi-liquid ingredients"),
-    (_MIX + "PowderIngredient", "powder", "Powder ingredients"),
-    (_MIX + "SolidIngredient", "solid", "Solid ingredients"),
-    (_MIX + "Ingredient", "ingredient", "Ingredient categories"),
-    ("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#Task", "task", "Tasks"),
-    (_SOMA + "Crockery", "container", "Containers"),
-    (_MIX + "KitchenTool", "tool", "Tools"),
-    (_SOMA + "Cutlery", "tool", "Tools"),
-    (_SOMA + "DesignedTool", "tool", "Tools"),
-    (_MIX + "Motion", "motion", "Motions"),
+    (MIX + "LiquidIngredient", "liquid", "Liquid ingredients"),
+    (MIX + "SemiLiquidIngredient", "semiliquid", "Semi-liquid ingredients"),
+    (MIX + "PowderIngredient", "powder", "Powder ingredients"),
+    (MIX + "SolidIngredient", "solid", "Solid ingredients"),
+    (MIX + "Ingredient", "ingredient", "Ingredient categories"),
+    (DUL + "Task", "task", "Tasks"),
+    (SOMA + "Crockery", "container", "Containers"),
+    (MIX + "KitchenTool", "tool", "Tools"),
+    (SOMA + "Cutlery", "tool", "Tools"),
+    (SOMA + "DesignedTool", "tool", "Tools"),
+    (MIX + "Motion", "motion", "Motions"),
 ]
 SPECIAL_GROUPS = {
     "thing": "owl:Thing, the root",
@@ -95,16 +86,6 @@ _OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
 
 def _hash(*parts: str) -> str:
     return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
-
-
-@lru_cache(maxsize=1 << 16)
-def _local(iri: str) -> str:
-    for sep in ("#", "/", ":"):
-        if sep in iri.rstrip(sep):
-            tail = iri.rstrip(sep).rsplit(sep, 1)[-1]
-            if tail:
-                return tail
-    return iri
 
 
 def _iri(term: str) -> str:

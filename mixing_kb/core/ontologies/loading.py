@@ -24,6 +24,7 @@ import pyoxigraph as ox
 from lxml import etree
 
 from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from ..namespaces import OWL, RDF
 
 __all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format"]
 
@@ -89,11 +90,9 @@ _EXTENSIONS = {
     ".obo": ("obo",),
 }
 
-_RDF_NS = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
-_OWL_NS = "http://www.w3.org/2002/07/owl#"
-_RDF_TYPE = ox.NamedNode(_RDF_NS + "type")
-_OWL_ONTOLOGY = ox.NamedNode(_OWL_NS + "Ontology")
-_OWL_IMPORTS = ox.NamedNode(_OWL_NS + "imports")
+_RDF_TYPE = ox.NamedNode(RDF + "type")
+_OWL_ONTOLOGY = ox.NamedNode(OWL + "Ontology")
+_OWL_IMPORTS = ox.NamedNode(OWL + "imports")
 
 _HEAD = 16 * 1024
 _BOM = b"\xef\xbb\xbf"
@@ -276,9 +275,9 @@ def _sniff_xml(head: str) -> str:
         raise UnsupportedFormatError("The file is an HTML page, not an ontology; upload the ontology file itself.")
     if name.split(":")[-1] == "Ontology" and "rdf:about" not in attributes:
         return "owlxml"
-    if _RDF_NS in head or name.endswith(":RDF") or name == "RDF":
+    if RDF in head or name.endswith(":RDF") or name == "RDF":
         return "rdfxml"
-    if _OWL_NS in head:
+    if OWL in head:
         return "owlxml"
     raise UnsupportedFormatError(
         f"The file is XML with the root element <{name}>, neither RDF/XML nor OWL/XML.", format="xml"
@@ -779,7 +778,7 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
 
 
-_RDF_REST = ox.NamedNode(_RDF_NS + "rest")
+_RDF_REST = ox.NamedNode(RDF + "rest")
 
 
 def _blank_depth(triples: list[ox.Triple]) -> int:
@@ -812,7 +811,7 @@ def _blank_depth(triples: list[ox.Triple]) -> int:
     return max(done.values(), default=0)
 
 
-_LANG_STRING = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#langString")
+_LANG_STRING = ox.NamedNode(RDF + "langString")
 
 
 def _plain_lang_strings(triples: list[ox.Triple]) -> list[ox.Triple]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from rapidfuzz import fuzz, process
 
+from ..namespaces import local_name
 from .graph import OntologyGraph
 
 __all__ = ["ClassIndex"]
@@ -17,7 +18,7 @@ class ClassIndex:
         self.ids = [n.id for n in graph.classes()]
         self.labels = [graph.nodes[i].label for i in self.ids]
         self.folded = [label.casefold() for label in self.labels]
-        self.local = [(graph.nodes[i].iri or "").rsplit("#", 1)[-1].rsplit("/", 1)[-1].casefold() for i in self.ids]
+        self.local = [local_name(graph.nodes[i].iri or "").casefold() for i in self.ids]
 
     def _brief(self, node_id: str) -> dict:
         node = self.graph.nodes[node_id]
