@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -11,16 +10,21 @@ from rdflib import BNode, Graph, Literal, Namespace, URIRef
 from rdflib.collection import Collection
 from rdflib.namespace import OWL, RDF, RDFS, SKOS
 
+from .. import namespaces
 from ..errors import KnowledgeBaseError
+from ..namespaces import local_name
+from .names import NameResolver
+from .rules import RuleTable
+from .terms import Motion, Term
 
-__all__ = ["KnowledgeBase", "Term", "Motion", "DEFAULT_ONTOLOGY", "MIX"]
+__all__ = ["KnowledgeBase", "Term", "Motion", "DEFAULT_ONTOLOGY", "MIX", "local_name"]
 
 DEFAULT_ONTOLOGY = Path(__file__).resolve().parents[2] / "ontology" / "mixing.owl"
 
-MIX = Namespace("http://www.ease-crc.org/ont/mixing#")
-DUL = Namespace("http://www.ontologydesignpatterns.org/ont/dul/DUL.owl#")
-SOMA = Namespace("http://www.ease-crc.org/ont/SOMA.owl#")
-OBOINOWL = Namespace("http://www.geneontology.org/formats/oboInOwl#")
+MIX = Namespace(namespaces.MIX)
+DUL = Namespace(namespaces.DUL)
+SOMA = Namespace(namespaces.SOMA)
+OBOINOWL = Namespace(namespaces.OBOINOWL)
 
 # The roots of each category: structure, not knowledge; what lies under them is read from the file.
 TASK_ROOT = DUL.Task
@@ -31,51 +35,6 @@ MOTION_ROOT = MIX.Motion
 PARAMETER_ROOT = MIX.motion_parameters
 DIMENSION_PROPERTIES = (MIX.default_dimension_x, MIX.default_dimension_y, MIX.default_dimension_z)
 SYNONYM_PROPERTIES = (SKOS.altLabel, OBOINOWL.hasExactSynonym, OBOINOWL.hasSynonym)
-
-
-def local_name(iri: str) -> str:
-    """The part of an IRI after its last '#' or '/'."""
-    return re.split(r"[#/]", str(iri))[-1]
-
-
-@dataclass(frozen=True)
-class Term:
-    """A named class of the knowledge base that a request may name."""
-
-    iri: str
-    name: str
-    label: str
-    kind: str
-    synonyms: tuple[str, ...] = ()
-    verb_forms: tuple[str, ...] = ()
-    type: str | None = None
-    dimensions: tuple[float, float, float] | None = None
-    comment: str | None = None
-    parents: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict:
-        out = {"iri": self.iri, "name": self.name, "label": self.label}
-        if self.synonyms:
-            out["synonyms"] = list(self.synonyms)
-        if self.verb_forms:
-            out["verb_forms"] = list(self.verb_forms)
-        if self.type is not None:
-            out["type"] = self.type
-        if self.kind in ("tool", "container"):
-            out["dimensions"] = list(self.dimensions) if self.dimensions else None
-        return out
-
-
-@dataclass(frozen=True)
-class Motion:
-    """A motion class: its parameters, and its parts in order when it is a sequence."""
-
-    iri: str
-    name: str
-    label: str
-    parameters: dict[str, float] = field(default_factory=dict)
-    parts: tuple[str, ...] = ()
-    definition: str | None = None
 
 
 class KnowledgeBase:
@@ -326,17 +285,13 @@ class KnowledgeBase:
     # ------------------------------------------------------------------ derived
 
     @cached_property
-    def rules(self):
+    def rules(self) -> RuleTable:
         """The SWRL rules of the ontology, compiled (see rules.py)."""
-        from .rules import RuleTable
-
         return RuleTable.from_knowledge_base(self)
 
     @cached_property
-    def names(self):
+    def names(self) -> dict[str, NameResolver]:
         """Fuzzy name resolvers, one per category (see names.py)."""
-        from .names import NameResolver
-
         ingredients = {**self.ingredient_types, **self.ingredients}
         return {
             "task": NameResolver(self.tasks.values(), category="task"),

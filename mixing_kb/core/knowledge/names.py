@@ -9,7 +9,7 @@ from typing import Iterable
 from rapidfuzz import fuzz, process
 
 from ..errors import AmbiguousNameError, UnknownNameError
-from .base import Term
+from .terms import Term
 
 __all__ = ["NameResolver", "Match", "normalize", "DEFAULT_THRESHOLD"]
 

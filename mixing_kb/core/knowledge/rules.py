@@ -2,23 +2,36 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import combinations
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
-from rdflib import Namespace, URIRef
+from rdflib import Graph, Namespace, URIRef
 from rdflib.collection import Collection
 from rdflib.namespace import DCTERMS, RDF, RDFS
 
+from .. import namespaces
 from ..errors import KnowledgeBaseError
-from .base import MIX, local_name
-
-if TYPE_CHECKING:
-    from .base import KnowledgeBase
+from ..namespaces import local_name
 
 __all__ = ["Rule", "RuleTable", "SWRL"]
 
-SWRL = Namespace("http://www.w3.org/2003/11/swrl#")
+SWRL = Namespace(namespaces.SWRL)
+_HAS_INGREDIENT = namespaces.MIX + "hasIngredient"
+_PERFORM_MOTION = namespaces.MIX + "performMotion"
+
+
+class _KnowledgeBase(Protocol):
+    """The parts of a knowledge base (base.KnowledgeBase) that the rules read."""
+
+    graph: Graph
+    tasks: Mapping[str, Any]
+    motions: Mapping[str, Any]
+    ingredient_types: Mapping[str, Any]
+    ingredient_groups: Mapping[str, set[str]]
+
+    def is_subclass(self, node: URIRef, ancestor: URIRef) -> bool: ...
 
 
 @dataclass(frozen=True)
@@ -61,7 +74,7 @@ def _variable(node) -> str:
     return local_name(node)
 
 
-def _atoms(kb: "KnowledgeBase", head) -> tuple[Atom, ...]:
+def _atoms(kb: _KnowledgeBase, head) -> tuple[Atom, ...]:
     g = kb.graph
     atoms = []
     for node in Collection(g, head):
@@ -80,7 +93,7 @@ def _atoms(kb: "KnowledgeBase", head) -> tuple[Atom, ...]:
     return tuple(atoms)
 
 
-def _read_rule(kb: "KnowledgeBase", node: URIRef) -> Rule:
+def _read_rule(kb: _KnowledgeBase, node: URIRef) -> Rule:
     g = kb.graph
     name = str(g.value(node, RDFS.label) or local_name(node))
     body_list, head_list = g.value(node, SWRL.body), g.value(node, SWRL.head)
@@ -92,8 +105,8 @@ def _read_rule(kb: "KnowledgeBase", node: URIRef) -> Rule:
     if len(tasks) != 1:
         raise KnowledgeBaseError(f"Rule {name} must name exactly one task class, not {len(tasks)}.")
     task_var = tasks[0]
-    links = {a.arguments[1] for a in body if a.predicate == str(MIX.hasIngredient) and a.arguments[0] == task_var}
-    motions = {a.arguments[1] for a in body if a.predicate == str(MIX.performMotion) and a.arguments[0] == task_var}
+    links = {a.arguments[1] for a in body if a.predicate == _HAS_INGREDIENT and a.arguments[0] == task_var}
+    motions = {a.arguments[1] for a in body if a.predicate == _PERFORM_MOTION and a.arguments[0] == task_var}
     ingredient_vars = {v for v, c in classes.items() if c in kb.ingredient_groups or c in kb.ingredient_types}
     if not links or ingredient_vars != links:
         raise KnowledgeBaseError(
@@ -122,7 +135,7 @@ class RuleTable:
     of the knowledge base, found when it loads.
     """
 
-    def __init__(self, rules: list[Rule], kb: "KnowledgeBase") -> None:
+    def __init__(self, rules: list[Rule], kb: _KnowledgeBase) -> None:
         self.rules = {r.iri: r for r in rules}
         self.types = list(kb.ingredient_types)
         self.table: dict[tuple[str, frozenset[str]], Rule] = {}
@@ -135,19 +148,19 @@ class RuleTable:
                         self.table[(task, signature)] = rule
 
     @classmethod
-    def from_knowledge_base(cls, kb: "KnowledgeBase") -> "RuleTable":
+    def from_knowledge_base(cls, kb: _KnowledgeBase) -> "RuleTable":
         nodes = sorted(n for n in kb.graph.subjects(RDF.type, SWRL.Imp) if isinstance(n, URIRef))
         if not nodes:
             raise KnowledgeBaseError("The ontology holds no SWRL rules.")
         return cls([_read_rule(kb, n) for n in nodes], kb)
 
     @staticmethod
-    def _cover(kb: "KnowledgeBase", cls: str) -> set[str]:
+    def _cover(kb: _KnowledgeBase, cls: str) -> set[str]:
         if cls in kb.ingredient_types:
             return {cls}
         return {t for t in kb.ingredient_types if kb.is_subclass(URIRef(t), URIRef(cls))}
 
-    def _select(self, kb: "KnowledgeBase", task: str, signature: frozenset[str]) -> Rule | None:
+    def _select(self, kb: _KnowledgeBase, task: str, signature: frozenset[str]) -> Rule | None:
         ranked = []
         for rule in self.rules.values():
             if not kb.is_subclass(URIRef(task), URIRef(rule.task)):
