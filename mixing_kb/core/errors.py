@@ -3,7 +3,7 @@
     MixingError                      base; carries an HTTP-style status, a snake_case code and fields
     ├── RequestError                 the request itself is malformed (400 invalid_request)
     │   └── InvalidJSONError         the body is not JSON at all (400 invalid_json)
-    ├── NameError_                   a name was not resolved (422)
+    ├── NameResolutionError          a name was not resolved (422 unresolved_name)
     │   ├── UnknownNameError         nothing close enough (unknown_name, with suggestions)
     │   └── AmbiguousNameError       two things equally close (ambiguous_name, with suggestions)
     ├── MissingDimensionsError       a tool or container has no default size and none was given (422)
@@ -42,7 +42,7 @@ __all__ = [
     "MixingError",
     "RequestError",
     "InvalidJSONError",
-    "NameError_",
+    "NameResolutionError",
     "UnknownNameError",
     "AmbiguousNameError",
     "MissingDimensionsError",
@@ -108,20 +108,20 @@ class InvalidJSONError(RequestError):
     code = "invalid_json"
 
 
-class NameError_(MixingError):
+class NameResolutionError(MixingError):
     """A name in the request did not resolve to one thing of the knowledge base."""
 
     status = 422
     code = "unresolved_name"
 
 
-class UnknownNameError(NameError_):
+class UnknownNameError(NameResolutionError):
     """Nothing in the category is close enough to the name."""
 
     code = "unknown_name"
 
 
-class AmbiguousNameError(NameError_):
+class AmbiguousNameError(NameResolutionError):
     """Two different things are equally close to the name."""
 
     code = "ambiguous_name"
