@@ -1,1 +1,1 @@
-"""The plain-Python core: the exception tree, the mixing knowledge base and any-ontology tools; no Flask, no pybullet."""
+"""The plain-Python core: the exception tree, the mixing knowledge base, any-ontology tools and the helpers they share (files, cache, workers, namespaces); no Flask, no pybullet."""
