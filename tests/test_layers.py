@@ -229,6 +229,10 @@ def test_no_import_cycle_among_the_modules(found):
     assert cycles(graph(found, "mixing_kb")) == []
 
 
+def test_no_import_cycle_even_through_imports_inside_functions(found):
+    assert cycles(graph(found, "mixing_kb", kinds=("module", "function", "typing"))) == []
+
+
 def _import_in_a_fresh_interpreter(names: list[str]) -> set[str]:
     """The modules a new interpreter has loaded after importing names from this source tree."""
     code = (

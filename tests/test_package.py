@@ -149,7 +149,7 @@ def test_the_wheel_declares_the_console_script(wheel):
     with zipfile.ZipFile(wheel) as zf:
         (entry_points,) = [n for n in zf.namelist() if n.endswith(".dist-info/entry_points.txt")]
         text = zf.read(entry_points).decode()
-    assert re.search(r"^\[console_scripts\]\s*^mixing-kb = mixing_kb\.web\.cli:main$", text, re.M), text
+    assert re.search(r"^\[console_scripts\]\s*^mixing-kb = mixing_kb\.web\.console:main$", text, re.M), text
 
 
 # ---- installed in a venv
