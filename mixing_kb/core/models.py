@@ -1,0 +1,850 @@
+"""The shapes of every request and answer, declared once: they validate the input and document the API.
+
+``parse(Model, data)`` is the one place where pydantic's ValidationError becomes the project's RequestError.
+"""
+
+from __future__ import annotations
+
+import json
+from datetime import datetime
+from functools import lru_cache
+from typing import Annotated, Any, Literal, Optional
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, RootModel, Strict, StringConstraints, ValidationError
+from pydantic import ValidationInfo, WithJsonSchema, field_validator
+from pydantic.json_schema import GenerateJsonSchema
+from pydantic_core import PydanticCustomError
+
+from .errors import RequestError
+from .ontologies.graph import VIEWS
+from .ontologies.loading import FORMATS
+from .ontologies.query_builder import MAX_TRIPLES
+
+__all__ = [
+    "parse", "InferenceRequest", "Inference", "MotionEntry", "ActionRadius", "SimulationSettings",
+    "SimulationRequest", "SparqlRequest", "ErrorBody", "SchemaGenerator",
+]
+
+MAX_NAME = 200
+MAX_INGREDIENTS = 50
+MAX_DIMENSION_M = 10.0
+MAX_QUERY_TEXT = 200
+# a run stays well inside its time limit: 4 × the trajectory's default density, 10 repetitions of a motion
+MAX_DENSITY = 1000.0
+MAX_REPETITIONS = 10
+NOT_BLANK = r"\S"
+
+Name = Annotated[str, Strict(), StringConstraints(min_length=1, max_length=MAX_NAME, pattern=NOT_BLANK)]
+Metre = Annotated[float, Strict(), Field(gt=0, le=MAX_DIMENSION_M, allow_inf_nan=False)]
+Dimensions = Annotated[list[Metre], Field(min_length=3, max_length=3,
+                                          description="x, y, z in metres; overrides the knowledge base's default.")]
+Size = Annotated[list[float], Field(min_length=3, max_length=3)]
+
+
+class _Request(BaseModel):
+    """A request body: unknown fields are refused."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class _Answer(BaseModel):
+    """Part of an answer."""
+
+    model_config = ConfigDict(frozen=True)
+
+
+# ---- inference
+
+
+class InferenceRequest(_Request):
+    """What to infer: a task, its ingredients, and optionally the tool and container with their sizes."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"},
+        {"task": "beat", "ingredients": ["eggs"], "tool": "fork", "container": "small bowl", "reasoner": "hermit"},
+    ]})
+
+    task: Name = Field(description="A task or verb: stir, Stirred, mixing task, combine.")
+    ingredients: list[Name] = Field(min_length=1, max_length=MAX_INGREDIENTS)
+    tool: Optional[Name] = None
+    container: Optional[Name] = None
+    tool_dimensions: Optional[Dimensions] = None
+    container_dimensions: Optional[Dimensions] = None
+    reasoner: Literal["fast", "hermit"] = "fast"
+
+    @classmethod
+    def from_json(cls, data: Any) -> "InferenceRequest":
+        """Validate a decoded JSON body; RequestError names the first thing wrong."""
+        return parse(cls, data)
+
+    @classmethod
+    def of(cls, **kwargs: Any) -> "InferenceRequest":
+        """Build and validate from keyword arguments (lists or tuples alike); None means not given."""
+        return parse(cls, {k: v for k, v in kwargs.items() if v is not None})
+
+
+class Match(_Answer):
+    """How one name of the request was resolved, and how well it matched (0 to 100)."""
+
+    input: Optional[str]
+    iri: Optional[str]
+    name: Optional[str] = None
+    label: Optional[str]
+    matched: Optional[str] = None
+    score: Optional[float] = Field(None, ge=0, le=100)
+
+
+class IngredientMatch(Match):
+    """A resolved ingredient with its ingredient type."""
+
+    type: str
+
+
+class ObjectMatch(Match):
+    """The tool or the container: its match, when named, and the size used."""
+
+    dimensions: Optional[Size] = None
+    dimensions_source: Optional[Literal["knowledge base", "request"]] = None
+
+
+class ActionRadius(_Answer):
+    """How far from the container's axis the tool's centre may move, in metres."""
+
+    upper: float
+    lower: float = Field(ge=0)
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the tool fits: the upper radius is at least zero and at least the lower one."""
+        return self.upper >= 0 and self.upper >= self.lower
+
+
+class MotionEntry(_Answer):
+    """One motion to make, with its parameters from the ontology and its action radius when sizes are known."""
+
+    iri: str
+    name: str
+    label: str
+    parameters: dict[str, float]
+    action_radius: Optional[ActionRadius]
+    feasible: Optional[bool]
+
+
+class RuleRef(_Answer):
+    """The SWRL rule that chose the motion."""
+
+    iri: str
+    name: str
+    text: str
+    source: list[str] = []
+    comment: Optional[str] = None
+
+
+class MotionRef(_Answer):
+    """The motion class the rule names (a sequence of motions for a compound one)."""
+
+    iri: str
+    name: str
+    label: Optional[str] = None
+
+
+class TaskStep(_Answer):
+    """One step of the task tree."""
+
+    step: int = Field(ge=1)
+    action: str
+    parameters: dict[str, Any]
+
+
+class Inference(_Answer):
+    """The answer to an inference request: the motions, their parameters and action radii, the task tree."""
+
+    task: Match
+    ingredients: list[IngredientMatch]
+    tool: Optional[ObjectMatch]
+    container: Optional[ObjectMatch]
+    signature: list[str] = Field(min_length=1)
+    rule: RuleRef
+    motion: MotionRef
+    motions: list[MotionEntry] = Field(min_length=1)
+    feasible: bool
+    task_tree: list[TaskStep]
+    explanation: list[str]
+    warnings: list[str]
+    reasoner: Literal["fast", "hermit"]
+
+
+class VocabularyTerm(_Answer):
+    """A named class of the knowledge base that a request may name."""
+
+    iri: str
+    name: str
+    label: str
+    synonyms: list[str] = []
+    verb_forms: list[str] = []
+    type: Optional[str] = None
+    dimensions: Optional[list[float]] = None
+
+
+class VocabularyIngredient(VocabularyTerm):
+    """An ingredient with its ingredient type."""
+
+    type: str
+
+
+class VocabularyMotion(_Answer):
+    """A motion class with its parameters, and its parts when it is a sequence."""
+
+    iri: str
+    name: str
+    label: str
+    parameters: dict[str, float]
+    parts: list[str] = []
+
+
+class Vocabulary(_Answer):
+    """Everything a request may name."""
+
+    tasks: list[VocabularyTerm]
+    ingredient_types: list[VocabularyTerm]
+    ingredients: list[VocabularyIngredient]
+    tools: list[VocabularyTerm]
+    containers: list[VocabularyTerm]
+    motions: list[VocabularyMotion]
+
+
+# ---- simulations
+
+
+class SimulationSettings(_Request):
+    """What a simulation request may set; the rest of a run's settings are fixed."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"force": True, "repetitions": 2}]})
+
+    force: Annotated[bool, Strict()] = Field(False, description="Run a motion the tool does not fit, to see the contacts.")
+    density: Optional[Annotated[float, Strict(), Field(gt=0, le=MAX_DENSITY, allow_inf_nan=False)]] = Field(
+        None, description="Waypoints per metre of path (default 250).")
+    repetitions: Optional[Annotated[int, Strict(), Field(ge=1, le=MAX_REPETITIONS)]] = Field(
+        None, description="Repetitions of each motion (default per motion).")
+
+
+class SimulationRequest(InferenceRequest):
+    """An inference request to run in the simulation, with optional settings."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon", "container": "salad bowl",
+         "settings": {"repetitions": 1}},
+    ]})
+
+    settings: Optional[SimulationSettings] = None
+
+
+class SimulationCreated(_Answer):
+    """A queued simulation and where to poll it."""
+
+    id: str
+    status_url: str
+
+
+class TrackingError(_Answer):
+    """Distance of the executed tool tip from the planned waypoint, at every waypoint."""
+
+    mean: float = Field(ge=0)
+    max: float = Field(ge=0)
+
+
+class SimulationMetrics(_Answer):
+    """What a run measured."""
+
+    tracking_error_mm: TrackingError
+    tool_container_contacts: int = Field(ge=0, description="Simulation steps with contact between tool and container.")
+    max_radius_m: float = Field(ge=0, description="Largest distance of the executed tip from the container's axis while mixing.")
+    waypoints: int = Field(ge=1)
+    sim_time_s: float = Field(ge=0)
+    wall_time_s: float = Field(ge=0)
+    realtime_factor: Optional[float] = None
+    planned_max_radius_m: Optional[float] = None
+    container_moved_mm: Optional[float] = None
+
+
+class Phase(_Answer):
+    """One phase of a run: its task tree step, how long it took, its contacts, why it failed."""
+
+    name: str
+    ok: bool
+    wall_time_s: float = Field(ge=0)
+    sim_time_s: Optional[float] = None
+    contacts: Optional[int] = None
+    task_tree_step: Optional[int] = None
+    reason: Optional[str] = None
+
+
+Points = list[Annotated[list[float], Field(min_length=3, max_length=3)]]
+
+
+class PlannedTrajectory(_Answer):
+    """The planned waypoints with their segments and motions."""
+
+    points: Points
+    segments: list[dict[str, Any]]
+    motions: list[str]
+
+
+class TrajectoryPair(_Answer):
+    """The planned trajectory and the executed tip positions, in the container's frame."""
+
+    planned: PlannedTrajectory
+    executed: Points = Field(description="The tip at each planned waypoint, in the container's frame.")
+
+
+class SimulationResult(_Answer):
+    """A finished run: what it did, what it measured, and links to its pictures and waypoints."""
+
+    motions: list[str] = Field(min_length=1)
+    feasible: Optional[bool] = None
+    forced: Optional[bool] = None
+    metrics: SimulationMetrics
+    phases: list[Phase]
+    setup: Optional[dict[str, Any]] = Field(
+        None, description="The robot, the fixture holding the container, the tool and container bodies, the settings.")
+    trajectory: Optional[TrajectoryPair] = None
+    warnings: list[str] = []
+    snapshot_url: str
+    plot_url: str
+    planned_csv_url: Optional[str] = None
+    executed_csv_url: Optional[str] = None
+
+
+# ---- errors
+
+
+class Suggestion(_Answer):
+    """A close name the request may have meant."""
+
+    label: str
+    iri: str
+    score: float
+
+
+class ErrorDetail(_Answer):
+    """What went wrong: a snake_case code, a sentence, and the fields that say more."""
+
+    model_config = ConfigDict(extra="allow")
+
+    code: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    message: str = Field(min_length=1)
+    field: Optional[str] = None
+    input: Optional[str] = None
+    suggestions: Optional[list[Suggestion]] = None
+    signature: Optional[list[str]] = None
+    supported: Optional[list[list[str]]] = None
+    task: Optional[str] = None
+    line: Optional[int] = Field(None, ge=1)
+    column: Optional[int] = Field(None, ge=1)
+    keyword: Optional[str] = None
+    limit_s: Optional[float] = None
+    limit_bytes: Optional[int] = None
+    limit_depth: Optional[int] = None
+    limit_mb: Optional[int] = None
+    exit_code: Optional[int] = None
+    maximum: Optional[float] = None
+    format: Optional[str] = Field(None, description="The syntax the file was read as, or looked like.")
+    tried: Optional[list[str]] = Field(None, description="The syntaxes tried, best guess first.")
+    formats: Optional[list[str]] = None
+    reason: Optional[Literal["external_entity", "external_dtd", "parameter_entity", "entity_expansion", "nesting",
+                             "remote_context"]] = Field(None, description="Why an unsafe input was refused.")
+    entity: Optional[str] = None
+    id: Optional[str] = None
+    motion: Optional[str] = Field(None, description="The motion the tool does not fit (infeasible_motion).")
+    action_radius: Optional[ActionRadius] = None
+    container_extent_m: Optional[float] = None
+    tool_extent_m: Optional[float] = None
+    limit: Optional[int] = Field(None, description="How many simulations the queue holds (queue_full).")
+    status: Optional[Literal["queued", "running", "done", "failed"]] = None
+    phase: Optional[str] = Field(None, description="The phase of a simulation that failed.")
+    phases: Optional[list[dict[str, Any]]] = None
+
+
+class ErrorBody(_Answer):
+    """The body of every error answer."""
+
+    error: ErrorDetail
+
+
+class Simulation(_Answer):
+    """A simulation's status and progress; its result once done, its error once failed."""
+
+    id: str
+    status: Literal["queued", "running", "done", "failed"]
+    progress: float = Field(ge=0, le=1)
+    phase: Optional[str] = Field(None, description="The phase running or last done.")
+    result: Optional[SimulationResult]
+    error: Optional[ErrorDetail]
+
+
+# ---- ontologies
+
+
+class OntologyStats(_Answer):
+    """How much the ontology holds."""
+
+    triples: int = Field(ge=0)
+    classes: int = Field(ge=0)
+    individuals: int = Field(ge=0)
+    object_properties: int = Field(ge=0)
+    data_properties: int = Field(ge=0)
+    annotation_properties: int = Field(ge=0)
+
+
+class Ontology(_Answer):
+    """An ontology kept on the server: the bundled mixing ontology or an upload."""
+
+    id: str = Field(pattern=r"^(mixing|[A-Za-z0-9_-]{22})$")
+    name: str = Field(min_length=1, description="The uploaded file's name, for display.")
+    format: Literal[tuple(FORMATS)]  # type: ignore[valid-type]
+    stats: OntologyStats
+    imports: list[str] = Field(description="owl:imports IRIs, never fetched.")
+    ontology_iri: Optional[str]
+    created: datetime
+
+
+class OntologyList(_Answer):
+    """The ontologies this client may see, mixing first."""
+
+    ontologies: list[Ontology] = Field(min_length=1)
+
+
+class OntologyUpload(BaseModel):
+    """An ontology file sent as a multipart form."""
+
+    file: bytes = Field(description="The ontology file; its name is kept for display only.")
+
+
+_VIEW_NAMES = "|".join(VIEWS)
+
+
+def _views(value: Any) -> Any:
+    if not isinstance(value, str):
+        return value
+    views = tuple(value.split(",")) if value else ()  # "views=" is the default view; "classes,,properties" is a typo
+    unknown = [v for v in views if v not in VIEWS]
+    if unknown:
+        raise PydanticCustomError("unknown_view", "{sentence}",
+                                  {"sentence": f"Unknown view {unknown[0]!r}; the views are {', '.join(VIEWS)}."})
+    return views
+
+
+class GraphQuery(BaseModel):
+    """The query string of the graph."""
+
+    views: Annotated[
+        tuple[str, ...],
+        BeforeValidator(_views),
+        WithJsonSchema({"type": "string", "pattern": f"^(({_VIEW_NAMES})(,({_VIEW_NAMES}))*)?$"}),
+    ] = Field("", validate_default=True, description="Comma-separated extra views: individuals, properties (classes are always shown; "
+                              "empty means classes only).")
+
+
+class SearchQuery(BaseModel):
+    """The query string of a search."""
+
+    q: str = Field("", max_length=MAX_QUERY_TEXT)
+    limit: int = Field(20, ge=1, le=100)
+
+
+class SubjectsQuery(BaseModel):
+    """The query string of the query builder's subjects."""
+
+    q: str = Field("", max_length=MAX_QUERY_TEXT)
+    limit: int = Field(500, ge=1, le=5000)
+
+
+class PredicatesQuery(BaseModel):
+    """The query string of the query builder's predicates."""
+
+    subject: str = Field(min_length=1)
+
+
+class ObjectsQuery(PredicatesQuery):
+    """The query string of the query builder's objects."""
+
+    predicate: str = Field(min_length=1)
+
+
+class VisNode(_Answer):
+    """A node in vis-network's shape."""
+
+    id: str = Field(json_schema_extra={"not": {"pattern": "^_:"}})
+    label: str
+    group: str
+    kind: Literal["class", "thing", "expression", "value", "datatype", "individual", "property"]
+    iri: Optional[str] = None
+    title: Optional[str] = None
+    shape: Optional[str] = None
+    x: Optional[float] = None
+    y: Optional[float] = None
+
+
+class VisEdge(_Answer):
+    """An edge in vis-network's shape."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    id: str
+    from_: str = Field(alias="from")
+    to: str
+    label: str
+    kind: Literal["subClassOf", "equivalentClass", "implicit", "restriction", "operand", "type", "subPropertyOf"]
+    dashes: Optional[bool] = None
+    arrows: Optional[str] = None
+
+
+class Group(_Answer):
+    """A group of nodes for the legend."""
+
+    label: str
+    iri: Optional[str] = None
+    classes: Optional[int] = None
+
+
+class GraphStats(_Answer):
+    """How many triples, classes, nodes and edges; more counts may follow."""
+
+    model_config = ConfigDict(extra="allow")
+    __pydantic_extra__: dict[str, int] = Field(init=False)
+
+    triples: int
+    classes: int
+    nodes: int
+    edges: int
+
+
+class Graph(_Answer):
+    """Nodes with server-computed positions, edges, the groups for a legend, and stats."""
+
+    nodes: list[VisNode]
+    edges: list[VisEdge]
+    groups: dict[str, Group]
+    stats: GraphStats
+
+
+class Brief(_Answer):
+    """A node by id and label."""
+
+    id: str
+    label: str
+
+
+class SearchHit(_Answer):
+    """A named class matching the search, with its parents and children."""
+
+    id: str
+    label: str
+    iri: Optional[str] = None
+    group: Optional[str] = None
+    score: float
+    match: Literal["exact", "prefix", "word", "fuzzy"]
+    parents: list[Brief]
+    children: list[Brief]
+
+
+class SearchResults(_Answer):
+    """The hits of a search, best first."""
+
+    query: str
+    hits: list[SearchHit]
+
+
+class Pick(_Answer):
+    """A node the query builder offers."""
+
+    id: str
+    label: str
+    kind: str
+    group: str
+    iri: Optional[str] = None
+
+
+class Subjects(_Answer):
+    """The classes with outgoing edges."""
+
+    subjects: list[Pick]
+
+
+class PredicateCount(_Answer):
+    """A predicate on a subject's outgoing edges and how many objects it reaches."""
+
+    predicate: str
+    kind: str
+    objects: int = Field(ge=1)
+
+
+class Predicates(_Answer):
+    """The predicates of a subject."""
+
+    subject: str
+    predicates: list[PredicateCount]
+
+
+class Objects(_Answer):
+    """The nodes a subject reaches by a predicate."""
+
+    subject: str
+    predicate: str
+    objects: list[Pick]
+
+
+class Triple(BaseModel):
+    """One chosen edge of the graph."""
+
+    subject: Annotated[str, Strict()]
+    predicate: Annotated[str, Strict()]
+    object: Annotated[str, Strict()]
+
+
+class QueryRequest(BaseModel):
+    """The triples chosen in the query builder."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [
+        {"triples": [{"subject": "Whisk", "predicate": "subClassOf", "object": "Cutlery"}]},
+    ]})
+
+    triples: list[Triple] = Field(min_length=1, max_length=MAX_TRIPLES)
+
+
+class QueryView(_Answer):
+    """One view of the chosen triples, with its subgraph and a SPARQL ASK query that is true on the ontology."""
+
+    kind: Literal["hierarchy", "expression"]
+    title: str
+    nodes: list[VisNode]
+    edges: list[VisEdge]
+    triples: list[Triple]
+    sparql: str = Field(pattern="ASK")
+
+
+class QueryViews(_Answer):
+    """The views of the chosen triples."""
+
+    views: list[QueryView]
+
+
+# ---- SPARQL
+
+
+class SparqlRequest(_Request):
+    """One read-only SPARQL query and its time limit."""
+
+    model_config = ConfigDict(json_schema_extra={"examples": [{"query": "ASK { ?s ?p ?o }"}]})
+
+    query: Annotated[str, Strict(), StringConstraints(min_length=1, pattern=NOT_BLANK)] = Field(
+        description="One query of at most 100 KB (UTF-8).")
+    timeout_s: Optional[Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]] = Field(
+        None, description="The time limit in seconds; at most, and by default, the server's SPARQL_TIMEOUT_S (10).")
+
+    @field_validator("timeout_s")
+    @classmethod
+    def _at_most_the_servers_limit(cls, value: float | None, info: ValidationInfo) -> float | None:
+        limit = (info.context or {}).get("timeout_s")
+        if value is not None and limit is not None and value > limit:
+            raise PydanticCustomError("less_than_equal", "Input should be less than or equal to {le}", {"le": limit})
+        return value
+
+
+class SparqlTerm(_Answer):
+    """One RDF term of a SPARQL JSON result."""
+
+    model_config = ConfigDict(populate_by_name=True)
+
+    type: Literal["uri", "literal", "bnode", "triple"]
+    value: str | dict[str, Any] = Field(description="A string; for a triple term, its subject, predicate and object.")
+    lang: Optional[str] = Field(None, alias="xml:lang")
+    dir: Optional[Literal["ltr", "rtl"]] = Field(None, alias="its:dir")
+    datatype: Optional[str] = None
+
+
+class AskHead(_Answer):
+    """An ASK result's empty head."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class AskResults(_Answer):
+    """The answer to an ASK query."""
+
+    head: AskHead
+    boolean: bool
+
+
+class Vars(_Answer):
+    """The variables of the rows."""
+
+    vars: list[str]
+
+
+class Bindings(_Answer):
+    """The rows."""
+
+    bindings: list[dict[str, SparqlTerm]]
+
+
+class SelectResults(_Answer):
+    """The rows of a SELECT, CONSTRUCT or DESCRIBE query."""
+
+    head: Vars
+    results: Bindings
+    truncated: Optional[Literal[True]] = None
+
+
+class SparqlResults(RootModel[AskResults | SelectResults]):
+    """SPARQL 1.1 Query Results JSON."""
+
+    model_config = ConfigDict(json_schema_extra={"description": (
+        "SPARQL 1.1 Query Results JSON. ASK gives head and boolean. SELECT gives head.vars and "
+        "results.bindings. CONSTRUCT and DESCRIBE give the SELECT shape, one binding per triple over the "
+        "variables subject, predicate and object. truncated is true when rows past the server's "
+        "SPARQL_MAX_ROWS (10000) were cut."
+    )})
+
+
+# ---- the boundary: ValidationError into RequestError
+
+
+def parse(model: type[BaseModel], data: Any, *, at: tuple[str, ...] = (), noun: str = "field",
+          context: dict[str, Any] | None = None) -> Any:
+    """data validated as model; RequestError names the first thing wrong, at its dotted path under at."""
+    try:
+        return model.model_validate(data, context=context)
+    except ValidationError as exc:
+        errors = exc.errors(include_url=False)
+        # a misspelt field explains the missing one: name it first
+        first = min(errors, key=lambda e: e["type"] != "extra_forbidden")
+        raise _request_error(model, first, at, noun) from None
+
+
+class SchemaGenerator(GenerateJsonSchema):
+    """JSON Schema as declared: properties in their order, no titles made up from field names."""
+
+    def field_title_should_be_set(self, schema) -> bool:
+        return False
+
+    def sort(self, value: Any, parent_key: str | None = None) -> Any:
+        return value
+
+
+@lru_cache(maxsize=None)
+def _schema(model: type[BaseModel]) -> dict[str, Any]:
+    return model.model_json_schema(schema_generator=SchemaGenerator)
+
+
+def _resolve(node: dict[str, Any], defs: dict[str, Any]) -> dict[str, Any]:
+    while True:
+        if "$ref" in node:
+            node = {**defs[node["$ref"].rsplit("/", 1)[-1]], **{k: v for k, v in node.items() if k != "$ref"}}
+            continue
+        others = [a for a in node.get("anyOf", ()) if a.get("type") != "null"]
+        if len(others) == 1:
+            node = {**others[0], **{k: v for k, v in node.items() if k not in ("anyOf", "default")}}
+            continue
+        return node
+
+
+def _at(schema: dict[str, Any], loc: tuple) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The schema at loc, and the schema of the object holding it."""
+    defs = schema.get("$defs", {})
+    node = parent = _resolve(schema, defs)
+    for part in loc:
+        parent = node
+        if isinstance(part, int):
+            node = node.get("items") or {}
+        else:
+            node = node.get("properties", {}).get(part) or {}
+        node = _resolve(node, defs)
+    return node, parent
+
+
+def _number(value: float) -> str:
+    return f"{value:g}"
+
+
+def _what(node: dict[str, Any], defs: dict[str, Any], ctx: dict[str, Any]) -> str:
+    """What a value of this schema must be, in words."""
+    if "enum" in node:
+        return "one of " + ", ".join(str(v) for v in node["enum"])
+    if "const" in node:
+        return json.dumps(node["const"])
+    kind = node.get("type")
+    if kind in ("number", "integer"):
+        low = {k: v for k, v in node.items() if k in ("minimum", "exclusiveMinimum")}
+        high = {k: v for k, v in node.items() if k in ("maximum", "exclusiveMaximum")}
+        high.update({"maximum": ctx["le"]} if "le" in ctx else {})
+        noun = "a whole number" if kind == "integer" else "a number"
+        if kind == "integer" and "minimum" in low and "maximum" in high:
+            return f"{noun} from {_number(low['minimum'])} to {_number(high['maximum'])}"
+        words = [f"above {_number(v)}" if k == "exclusiveMinimum" else f"at least {_number(v)}" for k, v in low.items()]
+        words += [f"below {_number(v)}" if k == "exclusiveMaximum" else f"at most {_number(v)}" for k, v in high.items()]
+        return " ".join([noun, " and ".join(words)]).strip()
+    if kind == "string":
+        empty = node.get("minLength", 0) >= 1 or node.get("pattern") == NOT_BLANK
+        text = "a non-empty string" if empty else "a string"
+        if "pattern" in node and node["pattern"] != NOT_BLANK:
+            text += f" matching {node['pattern']}"
+        return text + (f" of at most {node['maxLength']} characters" if "maxLength" in node else "")
+    if kind == "boolean":
+        return "true or false"
+    if kind == "array":
+        least, most = node.get("minItems"), node.get("maxItems")
+        count = (f"{least} " if least == most else f"{least} to {most} " if least and most
+                 else f"at least {least} " if least else f"at most {most} " if most else "")
+        item = _resolve(node.get("items") or {}, defs)
+        return f"a list of {count}items" + (f", each {_what(item, defs, {})}" if item else "")
+    if kind == "object" or "properties" in node:
+        example = (node.get("examples") or [None])[0]
+        return "a JSON object" + (f" such as {json.dumps(example, ensure_ascii=False)}" if example else "")
+    return "valid"
+
+
+def _shown(value: Any) -> str:
+    text = json.dumps(value, ensure_ascii=False, default=str)
+    if len(text) <= 60:
+        return text
+    if isinstance(value, str):
+        return f"a string of {len(value)} characters"
+    return {dict: "an object", list: "a list"}.get(type(value), text[:60] + "…")
+
+
+def _request_error(model: type[BaseModel], error: dict[str, Any], at: tuple[str, ...], noun: str) -> RequestError:
+    schema = _schema(model)
+    defs = schema.get("$defs", {})
+    loc = tuple(error["loc"])
+    node, parent = _at(schema, loc)
+    ctx = error.get("ctx") or {}
+    full = (*at, *loc)
+    # the field is the request's own field: the dotted names down to the first list index
+    names = []
+    for part in full:
+        if isinstance(part, int):
+            break
+        names.append(part)
+    field = ".".join(names) or None
+    shown = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in full).lstrip(".")
+    fields: dict[str, Any] = {"field": field} if field else {}
+    kind = error["type"]
+    if "sentence" in ctx:
+        message = ctx["sentence"]
+    elif kind == "extra_forbidden":
+        where = ".".join(map(str, full[:-1]))
+        known = ", ".join(parent.get("properties", {}))
+        message = f"Unknown {noun} '{shown}'; the {noun}s{f' of {where!r}' if where else ''} are {known}."
+    elif kind == "missing":
+        message = f"The {noun} '{shown}' is missing; it must be {_what(node, defs, ctx)}."
+    elif not full:
+        message = f"The request body must be {_what(node, defs, ctx)}, not {_shown(error['input'])}."
+    else:
+        message = f"'{shown}' must be {_what(node, defs, ctx)}, not {_shown(error['input'])}."
+        if node.get("description"):
+            message += f" {node['description']}"
+    maximum = ctx.get("le", node.get("maximum"))
+    if maximum is not None and node.get("type") in ("number", "integer") and kind not in ("extra_forbidden",):
+        fields["maximum"] = maximum
+    return RequestError(message, **fields)
