@@ -75,7 +75,7 @@ def bench_in_process(engine, cases, rounds) -> tuple[list[float], int]:
             engine.infer(InferenceRequest.from_json(body))
             samples.append(time.perf_counter() - t0)
     for case, body in zip(cases, requests):
-        motions = [m["name"] for m in engine.infer(InferenceRequest.from_json(body))["motions"]]
+        motions = [m.name for m in engine.infer(InferenceRequest.from_json(body)).motions]
         right += case["_expected"] is None or motions == case["_expected"]
     return samples, right
 

@@ -1,21 +1,24 @@
 """Plain-Python core of the mixing knowledge base; knows nothing of Flask.
 
     >>> from mixing_kb import infer
-    >>> infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")["motions"][0]["name"]
-    'WhirlstormMotion'
+    >>> answer = infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")
+    >>> answer.motions[0].name, answer.motions[0].action_radius.upper
+    ('WhirlstormMotion', 0.0745)
+    >>> answer.model_dump(mode="json")["rule"]["name"]  # the API's JSON
+    'StirLiquidPowder'
 """
 
 from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 from .core import errors
 from .core.errors import MixingError
-from .core.knowledge import DEFAULT_ONTOLOGY, Engine, InferenceRequest, KnowledgeBase
+from .core.knowledge import DEFAULT_ONTOLOGY, Engine, Inference, InferenceRequest, KnowledgeBase
 
-__all__ = ["infer", "engine", "Engine", "InferenceRequest", "KnowledgeBase", "MixingError", "errors"]
+__all__ = ["infer", "engine", "Engine", "Inference", "InferenceRequest", "KnowledgeBase", "MixingError", "errors"]
 
 
 @lru_cache(maxsize=4)
@@ -34,12 +37,10 @@ def infer(
     container_dimensions: Sequence[float] | None = None,
     reasoner: str = "fast",
     ontology: str | Path = DEFAULT_ONTOLOGY,
-) -> dict[str, Any]:
-    """Which motions, parameters and action radii a task with these ingredients needs."""
+) -> Inference:
+    """Which motions, parameters and action radii a task with these ingredients needs; RequestError if malformed."""
     request = InferenceRequest.of(
-        task=task, ingredients=list(ingredients), tool=tool, container=container,
-        tool_dimensions=list(tool_dimensions) if tool_dimensions is not None else None,
-        container_dimensions=list(container_dimensions) if container_dimensions is not None else None,
-        reasoner=reasoner,
+        task=task, ingredients=ingredients, tool=tool, container=container, tool_dimensions=tool_dimensions,
+        container_dimensions=container_dimensions, reasoner=reasoner,
     )
     return engine(ontology).infer(request)

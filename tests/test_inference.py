@@ -66,7 +66,19 @@ def test_radius_case(client, case):
 
 
 def test_formula_of_the_spec_for_the_whisk_in_a_salad_bowl():
-    assert action_radius((0.25, 0.25, 0.11), (0.11, 0.08, 0.31), 0.7, 0.0) == pytest.approx((0.0325, 0.0))
+    radius = action_radius((0.25, 0.25, 0.11), (0.11, 0.08, 0.31), 0.7, 0.0)
+    assert (radius.upper, radius.lower) == pytest.approx((0.0325, 0.0))
+    assert radius.feasible
+
+
+def test_the_formula_takes_the_larger_horizontal_extents_and_bounds_lower_at_zero():
+    # C = 0.37 (the y of the container), T = 0.11 (the x of the tool): upper = (0.37·0.7 − 0.11)/2, lower = max(0, …)
+    radius = action_radius((0.31, 0.37, 0.11), (0.11, 0.08, 0.31), 0.7, 0.1)
+    assert (radius.upper, radius.lower) == pytest.approx(((0.37 * 0.7 - 0.11) / 2, 0.0))
+    tight = action_radius((0.14, 0.14, 0.06), (0.11, 0.08, 0.31), 0.7, 0.7)
+    assert tight.upper < 0 and not tight.feasible
+    inverted = action_radius((0.3, 0.3, 0.1), (0.02, 0.02, 0.2), 0.5, 0.9)
+    assert 0 <= inverted.upper < inverted.lower and not inverted.feasible
 
 
 def test_given_dimensions_override_the_knowledge_base(client):

@@ -14,13 +14,22 @@ from conftest import ROOT
 
 def test_infer_function():
     result = mixing_kb.infer(task="stir", ingredients=["milk", "flour"], tool="whisk", container="pot")
-    assert [m["name"] for m in result["motions"]] == ["WhirlstormMotion"]
-    assert result["motions"][0]["action_radius"]["upper"] == pytest.approx(0.0745)
+    assert [m.name for m in result.motions] == ["WhirlstormMotion"]
+    assert result.motions[0].action_radius.upper == pytest.approx(0.0745)
+    assert result.motions[0].feasible is True and result.tool.label == "whisk"
+
+
+def test_infer_function_dumps_the_apis_json(client):
+    request = {"task": "beat", "ingredients": ["flour"], "tool": "wooden spoon", "container": "pot"}
+    answer = mixing_kb.infer(**request).model_dump(mode="json")
+    assert answer == client.post("/api/infer", json=request).get_json()
+    assert answer["motions"][1]["name"] == "HorizontalEllipticalMotion"
 
 
 def test_infer_function_takes_dimensions_as_tuples():
     result = mixing_kb.infer(task="mix", ingredients=("milk",), tool="fork", container_dimensions=(0.2, 0.2, 0.1))
-    assert result["container"]["dimensions"] == [0.2, 0.2, 0.1]
+    assert result.container.dimensions == [0.2, 0.2, 0.1]
+    assert result.container.dimensions_source == "request"
 
 
 def test_infer_function_raises_the_core_errors():
@@ -28,8 +37,9 @@ def test_infer_function_raises_the_core_errors():
         mixing_kb.infer(task="juggle", ingredients=["milk"])
     with pytest.raises(NoRuleError):
         mixing_kb.infer(task="stir", ingredients=["onion"])
-    with pytest.raises(RequestError):
+    with pytest.raises(RequestError) as info:
         mixing_kb.infer(task="stir", ingredients=[])
+    assert info.value.fields["field"] == "ingredients" and "1 to 50" in info.value.message
 
 
 def test_the_package_does_not_import_flask():

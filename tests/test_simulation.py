@@ -111,7 +111,7 @@ def test_the_plot_is_svg_with_planned_and_executed_paths():
 
 def test_a_forced_motion_beyond_the_rim_registers_contacts():
     inference = infer("stir", ["milk"], "whisk", "pasta bowl")
-    assert inference["motions"][0]["feasible"] is False
+    assert inference.motions[0].feasible is False
     result = simulate(inference, Settings(force=True)).result
     assert result["forced"] is True
     assert result["metrics"]["tool_container_contacts"] > 0

@@ -14,7 +14,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mixing_kb
-from mixing_kb.core.knowledge import action_radius
+from mixing_kb.core.knowledge import MotionEntry, motion_radius
+from mixing_kb.core.models import ActionRadius
 from mixing_kb.sim import trajectories as T
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
@@ -37,21 +38,24 @@ def ontology_parameters(name: str) -> dict:
 def entry_from_ontology(name, container, tool, parameters=None):
     """A motion entry as the inference gives one, from the ontology's parameters and the radius formula."""
     params = parameters or ontology_parameters(name)
-    upper, lower = action_radius(container, tool, params["radius_upper_bound_relative"],
-                                 params["radius_lower_bound_relative"])
-    return {"name": name, "parameters": params, "action_radius": {"upper": upper, "lower": lower},
-            "feasible": upper >= 0 and upper >= lower}
+    radius = motion_radius(params, container, tool)
+    return MotionEntry(iri=MIX + name, name=name, label=name, parameters=params, action_radius=radius,
+                       feasible=radius.feasible)
+
+
+def changed(entry, **fields):
+    return entry.model_copy(update=fields)
 
 
 def case(name, tool, container):
     """(motion entry, container dims, tool dims) from a real inference answer."""
     task, ingredients = TASKS.get(name, ("stir", ["milk"]))
     answer = mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container)
-    cont, tool_dims = tuple(answer["container"]["dimensions"]), tuple(answer["tool"]["dimensions"])
+    cont, tool_dims = tuple(answer.container.dimensions), tuple(answer.tool.dimensions)
     if name == DIVING:
         return entry_from_ontology(name, cont, tool_dims), cont, tool_dims
-    [entry] = answer["motions"]
-    assert entry["name"] == name
+    [entry] = answer.motions
+    assert entry.name == name
     return entry, cont, tool_dims
 
 
@@ -65,16 +69,16 @@ def steps(points):
 
 def check_invariants(traj, entry, container, density):
     """The invariants every feasible motion keeps."""
-    upper, lower = entry["action_radius"]["upper"], entry["action_radius"]["lower"]
+    upper, lower = entry.action_radius.upper, entry.action_radius.lower
     r = radial(traj.points)
     assert r.max() <= upper + 1e-9
     assert steps(traj.points).max(initial=0) <= 1 / density + 1e-12
-    if entry["name"] == DIVING:
+    if entry.name == DIVING:
         assert traj.points[:, 2].max() <= 1e-12
         assert traj.points[:, 2].min() >= -container[2] + T.FLOOR_CLEARANCE - 1e-12
     else:
         assert np.all(traj.points[:, 2] == 0)
-    if entry["name"] == "CircularMotion":
+    if entry.name == "CircularMotion":
         assert r.min() >= lower - 1e-9
 
 
@@ -96,7 +100,7 @@ def test_every_motion_in_knowledge_base_containers_keeps_its_invariants(name, to
     check_invariants(traj, entry, cont, T.DEFAULT_DENSITY)
     assert traj.motions == (name,)
     assert traj.segments == (T.Segment(name, 0, len(traj.points)),)
-    assert traj.length() > entry["action_radius"]["upper"]
+    assert traj.length() > entry.action_radius.upper
 
 
 def test_every_default_plan_of_the_knowledge_base_stays_under_the_simulations_budget():
@@ -104,8 +108,8 @@ def test_every_default_plan_of_the_knowledge_base_stays_under_the_simulations_bu
     for tool, container in PAIRS:
         for task, ingredients in [*TASKS.values(), ("beat", ["flour"])]:
             answer = mixing_kb.infer(task=task, ingredients=ingredients, tool=tool, container=container)
-            traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"],
-                                   tool=answer["tool"]["dimensions"])
+            traj = T.plan_sequence(answer.motions, container=answer.container.dimensions,
+                                   tool=answer.tool.dimensions)
             counts.append(len(traj.points))
     assert max(counts) < 2500
 
@@ -123,11 +127,11 @@ def test_property_invariants_for_any_container_tool_density_and_repetitions(
     container, tool = (width, depth, height), (tool_x, tool_y, 0.3)
     entry = entry_from_ontology(name, container, tool)
     kwargs = {"container": container, "tool": tool, "density": density, "repetitions": repetitions}
-    if not entry["feasible"]:
+    if not entry.feasible:
         with pytest.raises(ValueError, match="does not fit"):
             T.plan_motion(entry, **kwargs)
         forced = T.plan_motion(entry, force=True, **kwargs)
-        assert forced.forced and forced.max_radius() > entry["action_radius"]["upper"]
+        assert forced.forced and forced.max_radius() > entry.action_radius.upper
         return
     traj = T.plan_motion(entry, **kwargs)
     check_invariants(traj, entry, container, density)
@@ -156,7 +160,7 @@ def test_property_invariants_for_other_ontology_parameters(name, upper_rel, lowe
 
 def test_circular_motion_revolves_at_the_action_radius_once_per_repetition():
     entry, cont, tool = case("CircularMotion", "wooden spoon", "pot")
-    upper = entry["action_radius"]["upper"]
+    upper = entry.action_radius.upper
     for reps in (1, 3):
         traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=reps)
         assert np.allclose(radial(traj.points), upper, atol=1e-12)
@@ -170,14 +174,14 @@ def test_circular_motion_revolves_at_the_action_radius_once_per_repetition():
 def test_whirlstorm_alternates_direction_between_its_four_variants(reps, lower):
     entry, cont, tool = case("WhirlstormMotion", "wooden spoon", "pot")
     if lower is not None:
-        entry = {**entry, "action_radius": {**entry["action_radius"], "lower": lower}}
+        entry = changed(entry, action_radius=ActionRadius(upper=entry.action_radius.upper, lower=lower))
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=reps)
     assert rotation_runs(traj.points) == [1, -1, 1, -1] * reps
-    upper = entry["action_radius"]["upper"]
+    upper = entry.action_radius.upper
     r = radial(traj.points)
     at_rim = np.degrees(np.arctan2(traj.points[:, 1], traj.points[:, 0]))[r > upper - 1e-9]
     assert sorted({round(float(a), 6) for a in at_rim}) == [0.0, 90.0]  # the two starting points
-    assert r.min() == pytest.approx(entry["action_radius"]["lower"], abs=1e-12)
+    assert r.min() == pytest.approx(entry.action_radius.lower, abs=1e-12)
 
 
 def test_whirlstorm_first_variant_spirals_inward_from_the_rim():
@@ -185,7 +189,7 @@ def test_whirlstorm_first_variant_spirals_inward_from_the_rim():
     traj = T.plan_motion(entry, container=cont, tool=tool)
     r = radial(traj.points)
     first = r[: int(np.argmin(r)) + 1]
-    assert traj.points[0].tolist() == [entry["action_radius"]["upper"], 0.0, 0.0]
+    assert traj.points[0].tolist() == [entry.action_radius.upper, 0.0, 0.0]
     assert np.all(np.diff(first) <= 1e-12)
 
 
@@ -206,15 +210,15 @@ def stroke_angles(points, upper):
 @pytest.mark.parametrize("turn, again", [(None, None), (60.0, 10.0), (-90.0, 30.0)])
 def test_folding_strokes_rotate_by_the_ontologys_shifts(turn, again):
     entry, cont, tool = case("FoldingMotion", "fork", "pot")
-    params = dict(entry["parameters"])
+    params = dict(entry.parameters)
     if turn is not None:
         params.update(folding_rotation_shift=turn, repetitive_folding_rotation_shift=again)
-    entry = {**entry, "parameters": params}
+    entry = changed(entry, parameters=params)
     turn, again = params["folding_rotation_shift"], params["repetitive_folding_rotation_shift"]
     per_cycle = math.ceil(360 / abs(turn) - 1e-9)
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=3)
     expected = [c * again + k * turn for c in range(3) for k in range(per_cycle)]
-    got = stroke_angles(traj.points, entry["action_radius"]["upper"])
+    got = stroke_angles(traj.points, entry.action_radius.upper)
     assert len(got) == len(expected)
     assert np.allclose((np.array(got) - expected + 180) % 360 - 180, 0, atol=1e-6)
 
@@ -222,11 +226,11 @@ def test_folding_strokes_rotate_by_the_ontologys_shifts(turn, again):
 def test_folding_with_the_ontologys_90_degrees_makes_four_strokes_a_cycle_reaching_rim_and_centre():
     entry, cont, tool = case("FoldingMotion", "wooden spoon", "salad bowl")
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=1)
-    assert len(stroke_angles(traj.points, entry["action_radius"]["upper"])) == round(
+    assert len(stroke_angles(traj.points, entry.action_radius.upper)) == round(
         360 / ontology_parameters("FoldingMotion")["folding_rotation_shift"])
     r = radial(traj.points)
-    assert r.min() == pytest.approx(entry["action_radius"]["lower"], abs=1e-12)
-    assert r.max() == pytest.approx(entry["action_radius"]["upper"], abs=1e-12)
+    assert r.min() == pytest.approx(entry.action_radius.lower, abs=1e-12)
+    assert r.max() == pytest.approx(entry.action_radius.upper, abs=1e-12)
 
 
 def lobe_centres(points, upper):
@@ -240,7 +244,7 @@ def lobe_centres(points, upper):
 @pytest.mark.parametrize("tool, container", PAIRS[:4])
 def test_ellipses_are_shifted_by_ellipse_shift_reverse_at_the_bounds_and_stay_inside(tool, container):
     entry, cont, tool_dims = case("HorizontalEllipticalMotion", tool, container)
-    shift, upper = entry["parameters"]["ellipse_shift"], entry["action_radius"]["upper"]
+    shift, upper = entry.parameters["ellipse_shift"], entry.action_radius.upper
     traj = T.plan_motion(entry, container=cont, tool=tool_dims, repetitions=3)
     centres = lobe_centres(traj.points, upper)
     moves = np.diff(centres)
@@ -267,8 +271,8 @@ def test_ellipse_layout_takes_the_largest_sampled_major_radius_that_fits(upper, 
 
 def test_elliptical_points_lie_on_ellipses_with_y_from_its_own_centre():
     entry, cont, tool = case("HorizontalEllipticalMotion", "wooden spoon", "pot")
-    upper = entry["action_radius"]["upper"]
-    minor, offsets, majors = T._ellipse_layout(upper, entry["parameters"]["ellipse_shift"])
+    upper = entry.action_radius.upper
+    minor, offsets, majors = T._ellipse_layout(upper, entry.parameters["ellipse_shift"])
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=1)
     lobe = traj.points[traj.points[:, 0] > upper / 4]
     fits = [np.abs((lobe[:, 0] / a) ** 2 + ((lobe[:, 1] - c) / minor) ** 2 - 1) < 1e-9 for c, a in zip(offsets, majors)]
@@ -278,19 +282,19 @@ def test_elliptical_points_lie_on_ellipses_with_y_from_its_own_centre():
 
 def test_circular_diving_dips_by_height_increment_inward_and_within_the_container():
     entry, cont, tool = case(DIVING, "wooden spoon", "pot")
-    dip = entry["parameters"]["height_increment"] * cont[2]
+    dip = entry.parameters["height_increment"] * cont[2]
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=1)
     z, r = traj.points[:, 2], radial(traj.points)
     assert z.max() == pytest.approx(0, abs=1e-12) and z.min() == pytest.approx(-dip, rel=1e-3)
     bottoms = np.flatnonzero((z[1:-1] < z[:-2]) & (z[1:-1] <= z[2:]))
     assert len(bottoms) == T.DIVES_PER_TURN * T.SPIRAL_TURNS
-    assert np.all(np.diff(r) <= 1e-12) and r[0] == entry["action_radius"]["upper"]
-    assert r[-1] == pytest.approx(entry["action_radius"]["lower"], abs=1e-12)
+    assert np.all(np.diff(r) <= 1e-12) and r[0] == entry.action_radius.upper
+    assert r[-1] == pytest.approx(entry.action_radius.lower, abs=1e-12)
 
 
 def test_circular_diving_never_goes_below_the_floor_clearance():
     entry, cont, tool = case(DIVING, "fork", "small bowl")
-    deep = {**entry, "parameters": {**entry["parameters"], "height_increment": 3.0}}
+    deep = changed(entry, parameters={**entry.parameters, "height_increment": 3.0})
     traj = T.plan_motion(deep, container=cont, tool=tool)
     floor = -cont[2] + T.FLOOR_CLEARANCE
     assert floor - 1e-12 <= traj.points[:, 2].min() <= floor + 1e-4
@@ -298,9 +302,9 @@ def test_circular_diving_never_goes_below_the_floor_clearance():
 
 def test_a_compound_motion_keeps_its_order_and_has_a_straight_transition_between_parts():
     answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
-    motions = answer["motions"]
-    traj = T.plan_sequence(motions, container=answer["container"]["dimensions"], tool=answer["tool"]["dimensions"])
-    names = [m["name"] for m in motions]
+    motions = answer.motions
+    traj = T.plan_sequence(motions, container=answer.container.dimensions, tool=answer.tool.dimensions)
+    names = [m.name for m in motions]
     assert traj.motions == tuple(names) == ("WhirlstormMotion", "HorizontalEllipticalMotion")
     assert [s.name for s in traj.segments] == [names[0], T.TRANSITION, names[1]]
     assert [s.start for s in traj.segments[1:]] == [s.stop for s in traj.segments[:-1]]
@@ -311,7 +315,7 @@ def test_a_compound_motion_keeps_its_order_and_has_a_straight_transition_between
     along = (bridge - a) @ (b - a) / np.dot(b - a, b - a)
     assert np.allclose(a + along[:, None] * (b - a), bridge, atol=1e-12) and np.all(np.diff(along) > 0)
     assert steps(traj.points).max() <= 1 / T.DEFAULT_DENSITY + 1e-12
-    assert traj.max_radius() <= max(m["action_radius"]["upper"] for m in motions) + 1e-9
+    assert traj.max_radius() <= max(m.action_radius.upper for m in motions) + 1e-9
 
 
 def test_a_sequence_plans_the_first_motion_too_and_each_part_as_planned_alone():
@@ -326,32 +330,33 @@ def test_a_sequence_plans_the_first_motion_too_and_each_part_as_planned_alone():
 
 def test_an_infeasible_motion_is_refused_plainly():
     answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
-    [entry] = answer["motions"]
-    assert entry["feasible"] is False
+    [entry] = answer.motions
+    assert entry.feasible is False
     with pytest.raises(ValueError, match=r"CircularMotion does not fit: its upper action radius is -0\.006 m"):
-        T.plan_sequence([entry], container=answer["container"]["dimensions"])
+        T.plan_sequence([entry], container=answer.container.dimensions)
     ok, cont, tool = case("CircularMotion", "wooden spoon", "pot")
-    for bad in ({**ok, "feasible": False}, {**ok, "action_radius": {"upper": 0.01, "lower": 0.02}}):
+    for bad in (changed(ok, feasible=False), changed(ok, action_radius=ActionRadius(upper=0.01, lower=0.02))):
         with pytest.raises(ValueError, match="does not fit"):
             T.plan_motion(bad, container=cont)
 
 
 def test_a_forced_infeasible_motion_uses_its_nominal_radii_and_exceeds_the_upper_radius():
     answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
-    [entry] = answer["motions"]
-    cont = answer["container"]["dimensions"]
+    [entry] = answer.motions
+    cont = answer.container.dimensions
     traj = T.plan_motion(entry, container=cont, force=True)
-    nominal = entry["parameters"]["radius_upper_bound_relative"] * max(cont[:2]) / 2
-    assert traj.forced and traj.radii == ((nominal, nominal),)
-    assert traj.max_radius() == pytest.approx(nominal) and traj.max_radius() > entry["action_radius"]["upper"]
+    nominal = entry.parameters["radius_upper_bound_relative"] * max(cont[:2]) / 2
+    (radii,) = traj.radii
+    assert traj.forced and radii == pytest.approx((nominal, nominal), abs=1e-6)
+    assert traj.max_radius() == pytest.approx(nominal) and traj.max_radius() > entry.action_radius.upper
     assert T.plan_motion(case("CircularMotion", "fork", "pot")[0], container=(0.31, 0.37, 0.11), force=True).forced is False
 
 
 def test_radii_come_from_the_tool_when_the_entry_has_none():
     entry, cont, tool = case("WhirlstormMotion", "whisk", "salad bowl")
-    bare = {k: v for k, v in entry.items() if k != "action_radius"}
+    bare = changed(entry, action_radius=None, feasible=None)
     traj = T.plan_motion(bare, container=cont, tool=tool)
-    assert traj.radii[0] == pytest.approx((entry["action_radius"]["upper"], entry["action_radius"]["lower"]), abs=1e-6)
+    assert traj.radii[0] == pytest.approx((entry.action_radius.upper, entry.action_radius.lower), abs=1e-6)
     with pytest.raises(ValueError, match="no action radius"):
         T.plan_motion(bare, container=cont)
 
@@ -382,16 +387,27 @@ def test_bad_options_are_refused_with_a_plain_message(kwargs, message):
 def test_unknown_motions_and_missing_parameters_are_refused():
     entry, cont, tool = case("HorizontalEllipticalMotion", "wooden spoon", "pot")
     with pytest.raises(ValueError, match="No trajectory is known for 'VerticalCircularMotion'"):
-        T.plan_motion({**entry, "name": "VerticalCircularMotion"}, container=cont)
+        T.plan_motion(changed(entry, name="VerticalCircularMotion"), container=cont)
     with pytest.raises(ValueError, match="needs the numeric parameter 'ellipse_shift'"):
-        T.plan_motion({**entry, "parameters": {}}, container=cont)
+        T.plan_motion(changed(entry, parameters={}), container=cont)
     with pytest.raises(ValueError, match="non-empty list"):
         T.plan_sequence([], container=cont)
 
 
+def test_an_entrys_json_plans_the_same_as_the_entry_and_anything_else_is_refused():
+    entry, cont, tool = case("FoldingMotion", "fork", "pot")
+    typed = T.plan_motion(entry, container=cont, tool=tool)
+    from_json = T.plan_motion(json.loads(json.dumps(entry.model_dump(mode="json"))), container=cont, tool=tool)
+    assert np.array_equal(typed.points, from_json.points)
+    with pytest.raises(ValueError, match="entry of an inference answer"):
+        T.plan_sequence(["FoldingMotion"], container=cont)
+    with pytest.raises(ValueError, match="parameters"):
+        T.plan_motion({"name": "FoldingMotion", "parameters": "many"}, container=cont)
+
+
 def test_csv_round_trip_gives_the_points_exactly_and_each_points_segment():
     answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="whisk", container="salad bowl")
-    traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"])
+    traj = T.plan_sequence(answer.motions, container=answer.container.dimensions)
     rows = list(csv.DictReader(io.StringIO(traj.to_csv())))
     assert traj.to_csv().splitlines()[0] == "x,y,z,segment"
     assert np.array_equal(np.array([[float(r["x"]), float(r["y"]), float(r["z"])] for r in rows]), traj.points)
@@ -420,7 +436,7 @@ def test_points_are_read_only():
 
 def test_svg_parses_and_draws_rim_radii_planned_and_executed_paths_legend_and_scale_bar():
     answer = mixing_kb.infer(task="beat", ingredients=["flour"], tool="wooden spoon", container="pot")
-    traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"], density=2000)
+    traj = T.plan_sequence(answer.motions, container=answer.container.dimensions, density=2000)
     assert len(traj.points) > T.SVG_MAX_POINTS
     executed = traj.points + 0.002
     root = ET.fromstring(traj.to_svg(executed=executed))
@@ -440,6 +456,6 @@ def test_svg_parses_and_draws_rim_radii_planned_and_executed_paths_legend_and_sc
 
 def test_svg_says_when_the_radii_are_forced():
     answer = mixing_kb.infer(task="stir", ingredients=["milk"], tool="whisk", container="small bowl")
-    traj = T.plan_sequence(answer["motions"], container=answer["container"]["dimensions"], force=True)
+    traj = T.plan_sequence(answer.motions, container=answer.container.dimensions, force=True)
     texts = [t.text for t in ET.fromstring(traj.to_svg()).iter(f"{SVG}text")]
     assert any("forced" in t for t in texts)

@@ -27,6 +27,7 @@ from mixing_kb.core.errors import (
     SimulationTimeoutError,
     WorkerDiedError,
 )
+from mixing_kb.core.models import Inference
 
 STATUSES = ("queued", "running", "done", "failed")
 FILES = ("snapshot.png", "trajectory.svg", "planned.csv", "executed.csv")
@@ -60,7 +61,7 @@ def _work(folder: str, inference: dict, settings: dict, conn) -> None:
         conn.send(("progress", float(fraction), phase))
 
     try:
-        run = simulate(inference, Settings(**settings), progress=progress)
+        run = simulate(Inference.model_validate(inference), Settings(**settings), progress=progress)
         write_run(Path(folder), run.files())
         conn.send(("done",))
     except MixingError as exc:
@@ -103,7 +104,7 @@ class SimulationJobs:
 
     # ---- asking
 
-    def submit(self, inference: dict[str, Any], settings: dict[str, Any] | None = None) -> str:
+    def submit(self, inference: Inference, settings: dict[str, Any] | None = None) -> str:
         """Queue one simulation of an inference answer; QueueFullError when max_queued are waiting already."""
         settings = dict(settings or {})
         with self._lock:
@@ -116,7 +117,7 @@ class SimulationJobs:
             folder = self.root / job_id
             folder.mkdir()
             write_atomic(folder / "job.json", json.dumps(
-                {"inference": inference, "settings": settings, "created": time.time()}, ensure_ascii=False
+                {"inference": inference.model_dump(mode="json"), "settings": settings, "created": time.time()}, ensure_ascii=False
             ).encode())
             self._set(job_id, status="queued", progress=0.0)
             self._queue.append(job_id)

@@ -15,6 +15,7 @@ import numpy as np
 import pybullet
 
 from mixing_kb.core.errors import InfeasibleMotionError, PhaseFailedError
+from mixing_kb.core.models import Inference
 
 from . import trajectories
 from .robot import DOWN, FINGER_OPEN, HAND_LINK
@@ -63,7 +64,7 @@ class _Failure(Exception):
     """A phase could not do its job; the message says why."""
 
 
-def simulate(inference: dict[str, Any], settings: Settings | None = None, *, progress: Progress | None = None) -> Run:
+def simulate(inference: Inference, settings: Settings | None = None, *, progress: Progress | None = None) -> Run:
     """Run the inferred task tree on a Panda in a headless pybullet world and measure it."""
     settings = settings or Settings()
     check(inference, force=settings.force)
@@ -73,13 +74,13 @@ def simulate(inference: dict[str, Any], settings: Settings | None = None, *, pro
 class _Plan:
     """One run: the scene, the phases done so far and the measurements."""
 
-    def __init__(self, inference: dict[str, Any], settings: Settings, progress: Progress | None) -> None:
+    def __init__(self, inference: Inference, settings: Settings, progress: Progress | None) -> None:
         self.inference = inference
         self.settings = settings
         self.report = progress or (lambda fraction, phase: None)
-        self.tool_dims = tuple(inference["tool"]["dimensions"])
-        self.container_dims = tuple(inference["container"]["dimensions"])
-        self.motions = inference["motions"]
+        self.tool_dims = tuple(inference.tool.dimensions)
+        self.container_dims = tuple(inference.container.dimensions)
+        self.motions = inference.motions
         kwargs: dict[str, Any] = {"container": self.container_dims, "tool": self.tool_dims, "force": settings.force}
         if settings.density is not None:
             kwargs["density"] = settings.density
@@ -88,7 +89,7 @@ class _Plan:
         try:
             self.trajectory = trajectories.plan_sequence(self.motions, **kwargs)
         except ValueError as exc:
-            raise InfeasibleMotionError(f"No trajectory can be planned: {exc}", motions=[m["name"] for m in self.motions]) from exc
+            raise InfeasibleMotionError(f"No trajectory can be planned: {exc}", motions=[m.name for m in self.motions]) from exc
         self.phases: list[dict[str, Any]] = []
         self.executed = np.zeros((0, 3))
         self.snapshot_png = b""
@@ -128,7 +129,7 @@ class _Plan:
         wall0 = time.perf_counter()
         self.report(0.0, "build scene")
         self.scene = Scene(
-            container=self.container_dims, tool=self.tool_dims, tool_name=(self.inference["tool"].get("name")),
+            container=self.container_dims, tool=self.tool_dims, tool_name=self.inference.tool.name,
             timestep=s.timestep, solver_iterations=s.solver_iterations,
             robot_options={"ik_iterations": s.ik_iterations, "position_gain": s.position_gain, "velocity_gain": s.velocity_gain},
         )
@@ -170,7 +171,7 @@ class _Plan:
         for step, (label, lo, hi) in enumerate(self._motion_slices(), 5):
             with self._phase(f"execute {label}", step, hi - lo):
                 self._mix(lo, hi, f"execute {label}")
-        after = len(self.inference["task_tree"]) - 1
+        after = len(self.inference.task_tree) - 1
         with self._phase("lift tool from container", after, free / 2):
             tip = self._tip()
             self._move(np.array([tip[0], tip[1], above_rim]), tip=True, what="out of the container",
@@ -320,8 +321,8 @@ class _Plan:
         scene = self.scene
         moved = np.linalg.norm(scene.container_position()[:2] - np.array(scene.container.centre)) * 1000
         return {
-            "motions": [m["name"] for m in self.motions],
-            "feasible": all(m["feasible"] is not False for m in self.motions),
+            "motions": [m.name for m in self.motions],
+            "feasible": all(m.feasible is not False for m in self.motions),
             "forced": self.settings.force,
             "metrics": {
                 "tracking_error_mm": {"mean": round(float(error_mm.mean()), 3), "max": round(float(error_mm.max()), 3)},
@@ -332,7 +333,7 @@ class _Plan:
                 "wall_time_s": round(wall, 3),
                 "realtime_factor": round(scene.sim_time / wall, 2),
                 "planned_max_radius_m": round(float(self.trajectory.max_radius()), 5),
-                "action_radius_m": [m["action_radius"] for m in self.motions],
+                "action_radius_m": [m.action_radius and m.action_radius.model_dump() for m in self.motions],
                 "container_moved_mm": round(float(moved), 3),
             },
             "phases": self.phases,
@@ -340,8 +341,8 @@ class _Plan:
                 "robot": ROBOT,
                 "robot_base": list(ROBOT_BASE),
                 "container_holder": FIXTURE,
-                "tool": {"name": self.inference["tool"].get("label"), "dimensions": list(self.tool_dims), "head": scene.tool.kind},
-                "container": {"name": self.inference["container"].get("label"), "dimensions": list(self.container_dims),
+                "tool": {"name": self.inference.tool.label, "dimensions": list(self.tool_dims), "head": scene.tool.kind},
+                "container": {"name": self.inference.container.label, "dimensions": list(self.container_dims),
                               "wall_segments": scene.container.segments},
                 "settings": {k: v for k, v in asdict(self.settings).items() if k != "snapshot_size"},
                 "frame": "container: origin on its axis at the mixing height "
@@ -351,5 +352,5 @@ class _Plan:
                 "planned": self.trajectory.to_json(),
                 "executed": np.round(self.executed, 5).tolist(),
             },
-            "warnings": list(self.inference.get("warnings", [])),
+            "warnings": list(self.inference.warnings),
         }

@@ -2,15 +2,15 @@
 
 Interface (fixed; the simulation builds on it):
 
-    plan_motion(motion: dict, *, container: tuple[float, float, float], tool: tuple[float, float, float] | None = None,
+    plan_motion(motion: MotionEntry, *, container: tuple[float, float, float], tool: tuple[float, float, float] | None = None,
                 density: float = DEFAULT_DENSITY, repetitions: int | None = None, force: bool = False) -> Trajectory
-        motion is one entry of the inference answer's "motions" list: {"name", "parameters", "action_radius":
-        {"upper", "lower"}, "feasible"}. Points are (x, y, z) in metres in the container's frame: origin on the
+        motion is one entry of the inference answer's motions (a MotionEntry, or a mapping of its JSON): its name,
+        parameters, action_radius (upper, lower) and feasible. Points are (x, y, z) in metres in the container's frame: origin on the
         container's axis at the mixing height, x and y along the container's x and y dimensions, z up (z < 0 is
         deeper, only CircularDivingToInnerMotion uses it, within the container's height). Raises ValueError for an
         infeasible motion unless force=True is given.
 
-    plan_sequence(motions: list[dict], *, container, tool=None, density=DEFAULT_DENSITY, repetitions=None,
+    plan_sequence(motions: list[MotionEntry], *, container, tool=None, density=DEFAULT_DENSITY, repetitions=None,
                   force: bool = False) -> Trajectory
         The motions of a compound motion (or a single one) one after the other, joined by smooth transitions;
         Trajectory.segments names which slice of points belongs to which motion or transition.
@@ -62,6 +62,9 @@ from typing import Any, Callable, Iterable, Mapping, NamedTuple, Sequence
 from xml.sax.saxutils import escape
 
 import numpy as np
+
+from mixing_kb.core.knowledge.radius import LOWER, UPPER, action_radius
+from mixing_kb.core.models import MotionEntry
 
 __all__ = [
     "DEFAULT_DENSITY",
@@ -193,7 +196,7 @@ class Trajectory:
 
 
 def plan_motion(
-    motion: Mapping[str, Any],
+    motion: MotionEntry | Mapping[str, Any],
     *,
     container: Sequence[float],
     tool: Sequence[float] | None = None,
@@ -207,7 +210,7 @@ def plan_motion(
 
 
 def plan_sequence(
-    motions: Sequence[Mapping[str, Any]],
+    motions: Sequence[MotionEntry | Mapping[str, Any]],
     *,
     container: Sequence[float],
     tool: Sequence[float] | None = None,
@@ -226,8 +229,9 @@ def plan_sequence(
     radii: list[tuple[float, float]] = []
     parts: list[np.ndarray] = []
     forced = False
-    for motion in motions:
-        name, upper, lower, nominal = _radii(motion, cont, tool_dims, force)
+    for motion in map(_entry, motions):
+        name = motion.name
+        upper, lower, nominal = _radii(motion, cont, tool_dims, force)
         forced = forced or nominal
         count = DEFAULT_REPETITIONS[name] if reps is None else reps
         names.append(name)
@@ -277,44 +281,44 @@ def _repetitions(value: Any) -> int | None:
     return value
 
 
-def _param(motion: Mapping[str, Any], key: str) -> float:
-    value = (motion.get("parameters") or {}).get(key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{motion['name']} needs the numeric parameter {key!r} in its 'parameters'.")
-    return float(value)
+def _entry(motion: Any) -> MotionEntry:
+    if isinstance(motion, MotionEntry):
+        return motion
+    if isinstance(motion, Mapping):
+        return MotionEntry.model_validate(motion)  # its ValidationError is a ValueError
+    raise ValueError("Each motion must be an entry of an inference answer's 'motions'.")
+
+
+def _param(motion: MotionEntry, key: str) -> float:
+    value = motion.parameters.get(key)
+    if value is None or not math.isfinite(value):
+        raise ValueError(f"{motion.name} needs the numeric parameter {key!r} in its 'parameters'.")
+    return value
 
 
 def _radii(
-    motion: Any, container: tuple[float, float, float], tool: tuple[float, float, float] | None, force: bool
-) -> tuple[str, float, float, bool]:
-    """The motion's name and the radii to plan with; nominal is True when force stands in for a fit."""
-    if not isinstance(motion, Mapping) or not isinstance(motion.get("name"), str):
-        raise ValueError("Each motion must be an entry of an inference answer's 'motions', with a 'name'.")
-    name = motion["name"]
-    if name not in _BUILDERS:
-        raise ValueError(f"No trajectory is known for {name!r}; the motions are {', '.join(MOTIONS)}.")
-    extent = max(container[0], container[1])
-    radius = motion.get("action_radius")
-    if isinstance(radius, Mapping):
-        upper, lower = float(radius["upper"]), float(radius["lower"])
-    elif tool is not None:
-        # section 5 of the mixing knowledge, for an entry that came without radii
-        tool_extent = max(tool[0], tool[1])
-        upper = (extent * _param(motion, "radius_upper_bound_relative") - tool_extent) / 2
-        lower = max(0.0, (extent * _param(motion, "radius_lower_bound_relative") - tool_extent) / 2)
-    else:
-        raise ValueError(f"{name} has no action radius, and no tool was given to work one out.")
-    if motion.get("feasible", True) is not False and 0 <= lower <= upper:
-        return name, upper, lower, False
+    motion: MotionEntry, container: tuple[float, float, float], tool: tuple[float, float, float] | None, force: bool
+) -> tuple[float, float, bool]:
+    """The radii to plan with; nominal is True when force stands in for a fit."""
+    if motion.name not in _BUILDERS:
+        raise ValueError(f"No trajectory is known for {motion.name!r}; the motions are {', '.join(MOTIONS)}.")
+    radius = motion.action_radius
+    if radius is None:
+        if tool is None:
+            raise ValueError(f"{motion.name} has no action radius, and no tool was given to work one out.")
+        radius = action_radius(container, tool, _param(motion, UPPER), _param(motion, LOWER))
+    if motion.feasible is not False and radius.feasible:
+        return radius.upper, radius.lower, False
     if not force:
+        upper, lower = radius.upper, radius.lower
         why = "below zero" if upper < 0 else f"below the lower radius {lower:.4g} m" if upper < lower else "too small"
         raise ValueError(
-            f"{name} does not fit: its upper action radius is {upper:.4g} m, {why}, so the tool would hit the "
+            f"{motion.name} does not fit: its upper action radius is {upper:.4g} m, {why}, so the tool would hit the "
             "container's rim. Pass force=True to plan it at its nominal radii anyway."
         )
-    upper = _param(motion, "radius_upper_bound_relative") * extent / 2
-    lower = _param(motion, "radius_lower_bound_relative") * extent / 2
-    return name, upper, min(lower, upper), True
+    # no room left for the tool: the radii of a point-sized tool
+    nominal = action_radius(container, None, _param(motion, UPPER), _param(motion, LOWER))
+    return nominal.upper, min(nominal.lower, nominal.upper), True
 
 
 # ---- curves: each maps parameters t in [0, 1] to (len(t), 3) points
@@ -399,7 +403,7 @@ def _ellipse_layout(upper: float, shift: float) -> tuple[float, np.ndarray, np.n
 def _elliptical(motion, upper, lower, container, repetitions) -> list[Curve]:
     shift = _param(motion, "ellipse_shift")
     if shift < 0:
-        raise ValueError(f"{motion['name']}: ellipse_shift must not be negative, not {shift:g}.")
+        raise ValueError(f"{motion.name}: ellipse_shift must not be negative, not {shift:g}.")
     minor, offsets, majors = _ellipse_layout(upper, shift)
     count = len(offsets)
     if count == 1:
@@ -438,7 +442,7 @@ def _folding(motion, upper, lower, container, repetitions) -> list[Curve]:
 def _diving(motion, upper, lower, container, repetitions) -> list[Curve]:
     height, increment = container[2], _param(motion, "height_increment")
     if increment < 0:
-        raise ValueError(f"{motion['name']}: height_increment must not be negative, not {increment:g}.")
+        raise ValueError(f"{motion.name}: height_increment must not be negative, not {increment:g}.")
     depth = min(increment * height, max(0.0, height - FLOOR_CLEARANCE))
     return [_spiral(upper, lower, 0.0, SPIRAL_TURNS, depth=depth, dives=DIVES_PER_TURN)] * repetitions
 

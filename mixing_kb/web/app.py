@@ -2,26 +2,22 @@
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
-import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 from flask import Flask
 
 import mixing_kb
-from mixing_kb.core.errors import MixingError
-from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, InferenceRequest
-from mixing_kb.core.ontologies.sparql import SparqlRunner
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.explorer import Explorer
+from mixing_kb.core.ontologies.sparql import SparqlRunner
 from mixing_kb.core.ontologies.store import OntologyStore
-from .api import bp as api_bp
+from mixing_kb.sim.jobs import SimulationJobs
+
+from . import inference, ontologies, openapi, pages, simulations, sparql
 from .cli import infer_command, simulate_command
 from .errors import register_error_handlers
-from .pages import bp as pages_bp
-from mixing_kb.sim.jobs import SimulationJobs
 
 
 def create_app(test_config: dict | None = None) -> Flask:
@@ -68,8 +64,8 @@ def create_app(test_config: dict | None = None) -> Flask:
         max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],
     )
     register_error_handlers(app)
-    app.register_blueprint(pages_bp)
-    app.register_blueprint(api_bp)
+    for blueprint in (pages.bp, inference.bp, ontologies.bp, sparql.bp, simulations.bp, openapi.bp):
+        app.register_blueprint(blueprint)
     app.cli.add_command(infer_command)
     app.cli.add_command(simulate_command)
     return app

@@ -12,38 +12,37 @@ import click
 from flask.cli import with_appcontext
 
 from mixing_kb.core.errors import MixingError
-from mixing_kb.core.knowledge import InferenceRequest
+from mixing_kb.core.models import Inference, InferenceRequest
 from mixing_kb.sim.jobs import write_run
 
 
-def _format(result: dict) -> str:
+def _format(result: Inference) -> str:
     """A person-readable rendering of an inference result."""
     lines = []
-    task = result["task"]
-    lines.append(f"Task         {task['label']}  (from {task['input']!r}, score {task['score']:.0f})")
-    for i, ing in enumerate(result["ingredients"]):
+    task = result.task
+    lines.append(f"Task         {task.label}  (from {task.input!r}, score {task.score:.0f})")
+    for i, ing in enumerate(result.ingredients):
         head = "Ingredients  " if i == 0 else "             "
-        lines.append(f"{head}{ing['label']}: {ing['type']}  (from {ing['input']!r}, score {ing['score']:.0f})")
-    for key in ("tool", "container"):
-        obj = result[key]
+        lines.append(f"{head}{ing.label}: {ing.type}  (from {ing.input!r}, score {ing.score:.0f})")
+    for key, obj in (("tool", result.tool), ("container", result.container)):
         if obj:
-            dims = " × ".join(f"{d:g}" for d in obj["dimensions"]) if obj["dimensions"] else "?"
-            lines.append(f"{key.capitalize():<13}{obj['label'] or '(given size)'}  {dims} m ({obj['dimensions_source']})")
-    lines.append(f"Signature    {' + '.join(result['signature'])}")
-    lines.append(f"Rule         {result['rule']['name']}: {result['rule']['text']}")
+            dims = " × ".join(f"{d:g}" for d in obj.dimensions) if obj.dimensions else "?"
+            lines.append(f"{key.capitalize():<13}{obj.label or '(given size)'}  {dims} m ({obj.dimensions_source})")
+    lines.append(f"Signature    {' + '.join(result.signature)}")
+    lines.append(f"Rule         {result.rule.name}: {result.rule.text}")
     lines.append("Motions")
-    for i, m in enumerate(result["motions"], 1):
-        params = ", ".join(f"{k}={v:g}" for k, v in m["parameters"].items())
-        radius = m["action_radius"]
-        where = f"radius {radius['upper']:g}..{radius['lower']:g} m" if radius else "radius not computed"
-        fit = {True: "fits", False: "DOES NOT FIT", None: ""}[m["feasible"]]
-        lines.append(f"  {i}. {m['name']}  {where}  {fit}".rstrip())
+    for i, m in enumerate(result.motions, 1):
+        params = ", ".join(f"{k}={v:g}" for k, v in m.parameters.items())
+        radius = m.action_radius
+        where = f"radius {radius.upper:g}..{radius.lower:g} m" if radius else "radius not computed"
+        fit = {True: "fits", False: "DOES NOT FIT", None: ""}[m.feasible]
+        lines.append(f"  {i}. {m.name}  {where}  {fit}".rstrip())
         lines.append(f"     {params}")
     lines.append("Task tree")
-    for step in result["task_tree"]:
-        params = ", ".join(f"{k}={v}" for k, v in step["parameters"].items() if v is not None)
-        lines.append(f"  {step['step']}. {step['action']}" + (f"  ({params})" if params else ""))
-    for w in result["warnings"]:
+    for step in result.task_tree:
+        params = ", ".join(f"{k}={v}" for k, v in step.parameters.items() if v is not None)
+        lines.append(f"  {step.step}. {step.action}" + (f"  ({params})" if params else ""))
+    for w in result.warnings:
         lines.append(f"Warning      {w}")
     return "\n".join(lines)
 
@@ -69,9 +68,8 @@ def _plan_options(*, objects_required: bool):
 
 def _request(task, ingredients, tool, container, tool_dimensions, container_dimensions, **extra) -> InferenceRequest:
     return InferenceRequest.of(
-        task=task, ingredients=list(ingredients), tool=tool, container=container,
-        tool_dimensions=list(tool_dimensions) if tool_dimensions else None,
-        container_dimensions=list(container_dimensions) if container_dimensions else None, **extra,
+        task=task, ingredients=ingredients, tool=tool, container=container,
+        tool_dimensions=tool_dimensions or None, container_dimensions=container_dimensions or None, **extra,
     )
 
 
@@ -98,7 +96,7 @@ def infer_command(task, ingredients, tool, container, tool_dimensions, container
                 hint = "\nClosest: " + ", ".join(f"{s['label']} ({s['score']:.0f})" for s in suggestions)
             click.echo(f"Error ({exc.code}): {exc.message}{hint}", err=True)
         raise SystemExit(2)
-    click.echo(json.dumps(result, indent=2, ensure_ascii=False) if as_json else _format(result))
+    click.echo(json.dumps(result.model_dump(mode="json"), indent=2, ensure_ascii=False) if as_json else _format(result))
 
 
 @contextmanager

@@ -1,0 +1,123 @@
+"""The ontologies blueprint: upload, list, read and delete ontologies; their graph, search and query builder."""
+
+from __future__ import annotations
+
+from flask import Blueprint, current_app, jsonify, request, session, url_for
+from werkzeug.exceptions import RequestEntityTooLarge
+
+from ..core.errors import RequestError, UploadTooLargeError
+from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
+from .inputs import body, query, size
+
+bp = Blueprint("ontologies", __name__, url_prefix="/api/ontologies")
+
+_OWN = "ontologies"  # the session's list of the ids this client uploaded
+_OWN_MAX = 50
+
+
+def _store():
+    return current_app.extensions["ontology_store"]
+
+
+def _explored(ontology_id: str):
+    return current_app.extensions["ontology_explorer"].get(ontology_id)
+
+
+def _own_ids() -> list[str]:
+    ids = session.get(_OWN)
+    return [i for i in ids if isinstance(i, str)] if isinstance(ids, list) else []
+
+
+def _too_large(*, parsing: bool = False) -> UploadTooLargeError:
+    limit = current_app.config["MAX_UPLOAD_BYTES"]
+    length, most = request.content_length, request.max_content_length
+    if parsing and length is not None and (most is None or length <= most):
+        # within the size limit, so werkzeug's form limits stopped it: a big text field or very many parts
+        return UploadTooLargeError(
+            f"The form holds more than the file: a field other than 'file' over {size(request.max_form_memory_size)} "
+            f"or more than {request.max_form_parts} parts; send the file alone, as the field 'file'.",
+            limit_bytes=request.max_form_memory_size,
+        )
+    return UploadTooLargeError(f"The upload is larger than the limit of {size(limit)}.", limit_bytes=limit)
+
+
+@bp.post("")
+def upload_ontology():
+    try:
+        upload = request.files.get("file")
+    except RequestEntityTooLarge:
+        raise _too_large(parsing=True) from None
+    if upload is None:
+        raise RequestError("Send the ontology file as the multipart form field 'file'.", field="file")
+    limit = current_app.config["MAX_UPLOAD_BYTES"]
+    data = upload.read(limit + 1)
+    if len(data) > limit:
+        raise _too_large()
+    record = _store().add(data, filename=upload.filename)
+    session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
+    response = jsonify(record.to_dict())
+    response.status_code = 201
+    response.headers["Location"] = url_for("ontologies.get_ontology", ontology_id=record.id)
+    return response
+
+
+@bp.get("")
+def list_ontologies():
+    own = _own_ids()
+    records = _store().list(own)
+    still = [r.id for r in records if r.id in own]
+    if set(still) != set(own):
+        session[_OWN] = still
+    return jsonify({"ontologies": [r.to_dict() for r in records]})
+
+
+@bp.get("/<ontology_id>")
+def get_ontology(ontology_id: str):
+    return jsonify(_store().get(ontology_id).to_dict())
+
+
+@bp.delete("/<ontology_id>")
+def delete_ontology(ontology_id: str):
+    _store().delete(ontology_id)
+    current_app.extensions["ontology_explorer"].forget(ontology_id)
+    if ontology_id in _own_ids():
+        session[_OWN] = [i for i in _own_ids() if i != ontology_id]
+    return "", 204
+
+
+@bp.get("/<ontology_id>/graph")
+def ontology_graph(ontology_id: str):
+    views = query(GraphQuery).views
+    graph = _explored(ontology_id).graph_json(tuple({"classes", *views}))
+    return current_app.response_class(graph, mimetype="application/json")
+
+
+@bp.get("/<ontology_id>/search")
+def ontology_search(ontology_id: str):
+    asked = query(SearchQuery)
+    return jsonify({"query": asked.q, "hits": _explored(ontology_id).index.search(asked.q, limit=asked.limit)})
+
+
+@bp.get("/<ontology_id>/query/subjects")
+def query_subjects(ontology_id: str):
+    asked = query(SubjectsQuery)
+    return jsonify({"subjects": _explored(ontology_id).builder.subjects(q=asked.q, limit=asked.limit)})
+
+
+@bp.get("/<ontology_id>/query/predicates")
+def query_predicates(ontology_id: str):
+    subject = query(PredicatesQuery).subject
+    return jsonify({"subject": subject, "predicates": _explored(ontology_id).builder.predicates(subject)})
+
+
+@bp.get("/<ontology_id>/query/objects")
+def query_objects(ontology_id: str):
+    asked = query(ObjectsQuery)
+    objects = _explored(ontology_id).builder.objects(asked.subject, asked.predicate)
+    return jsonify({"subject": asked.subject, "predicate": asked.predicate, "objects": objects})
+
+
+@bp.post("/<ontology_id>/query")
+def query_views(ontology_id: str):
+    triples = [t.model_dump() for t in body(QueryRequest).triples]
+    return jsonify({"views": _explored(ontology_id).builder.views(triples)})
