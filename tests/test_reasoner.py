@@ -35,7 +35,7 @@ def _answer(engine, request):
         result = engine.infer(request)
     except NoRuleError as exc:
         return ("no_rule", tuple(exc.fields["signature"]))
-    return [(m["name"], m["parameters"], m["action_radius"]) for m in result["motions"]]
+    return [(m.name, m.parameters, m.action_radius) for m in result.motions]
 
 
 def test_there_are_75_pairs():
