@@ -333,7 +333,7 @@ class _Plan:
                 "wall_time_s": round(wall, 3),
                 "realtime_factor": round(scene.sim_time / wall, 2),
                 "planned_max_radius_m": round(float(self.trajectory.max_radius()), 5),
-                "action_radius_m": [m.action_radius and m.action_radius.model_dump() for m in self.motions],
+                "action_radius_m": [m.action_radius.model_dump() if m.action_radius else None for m in self.motions],
                 "container_moved_mm": round(float(moved), 3),
             },
             "phases": self.phases,

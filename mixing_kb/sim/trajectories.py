@@ -2,13 +2,14 @@
 
 Interface (fixed; the simulation builds on it):
 
-    plan_motion(motion: MotionEntry, *, container: tuple[float, float, float], tool: tuple[float, float, float] | None = None,
-                density: float = DEFAULT_DENSITY, repetitions: int | None = None, force: bool = False) -> Trajectory
+    plan_motion(motion: MotionEntry, *, container: tuple[float, float, float],
+                tool: tuple[float, float, float] | None = None, density: float = DEFAULT_DENSITY,
+                repetitions: int | None = None, force: bool = False) -> Trajectory
         motion is one entry of the inference answer's motions (a MotionEntry, or a mapping of its JSON): its name,
-        parameters, action_radius (upper, lower) and feasible. Points are (x, y, z) in metres in the container's frame: origin on the
-        container's axis at the mixing height, x and y along the container's x and y dimensions, z up (z < 0 is
-        deeper, only CircularDivingToInnerMotion uses it, within the container's height). Raises ValueError for an
-        infeasible motion unless force=True is given.
+        parameters, action_radius (upper, lower) and feasible. Points are (x, y, z) in metres in the container's
+        frame: origin on the container's axis at the mixing height, x and y along the container's x and y
+        dimensions, z up (z < 0 is deeper, only CircularDivingToInnerMotion uses it, within the container's height).
+        Raises ValueError for an infeasible motion unless force=True is given.
 
     plan_sequence(motions: list[MotionEntry], *, container, tool=None, density=DEFAULT_DENSITY, repetitions=None,
                   force: bool = False) -> Trajectory
