@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 from datetime import datetime
 from functools import lru_cache
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, RootModel, Strict, StringConstraints, ValidationError
 from pydantic import ValidationInfo, WithJsonSchema, field_validator
@@ -66,10 +66,10 @@ class InferenceRequest(_Request):
 
     task: Name = Field(description="A task or verb: stir, Stirred, mixing task, combine.")
     ingredients: list[Name] = Field(min_length=1, max_length=MAX_INGREDIENTS)
-    tool: Optional[Name] = None
-    container: Optional[Name] = None
-    tool_dimensions: Optional[Dimensions] = None
-    container_dimensions: Optional[Dimensions] = None
+    tool: Name | None = None
+    container: Name | None = None
+    tool_dimensions: Dimensions | None = None
+    container_dimensions: Dimensions | None = None
     reasoner: Literal["fast", "hermit"] = "fast"
 
     @classmethod
@@ -86,12 +86,12 @@ class InferenceRequest(_Request):
 class Match(_Answer):
     """How one name of the request was resolved, and how well it matched (0 to 100)."""
 
-    input: Optional[str]
-    iri: Optional[str]
-    name: Optional[str] = None
-    label: Optional[str]
-    matched: Optional[str] = None
-    score: Optional[float] = Field(None, ge=0, le=100)
+    input: str | None
+    iri: str | None
+    name: str | None = None
+    label: str | None
+    matched: str | None = None
+    score: float | None = Field(None, ge=0, le=100)
 
 
 class IngredientMatch(Match):
@@ -103,8 +103,8 @@ class IngredientMatch(Match):
 class ObjectMatch(Match):
     """The tool or the container: its match, when named, and the size used."""
 
-    dimensions: Optional[Size] = None
-    dimensions_source: Optional[Literal["knowledge base", "request"]] = None
+    dimensions: Size | None = None
+    dimensions_source: Literal["knowledge base", "request"] | None = None
 
 
 class ActionRadius(_Answer):
@@ -126,8 +126,8 @@ class MotionEntry(_Answer):
     name: str
     label: str
     parameters: dict[str, float]
-    action_radius: Optional[ActionRadius]
-    feasible: Optional[bool]
+    action_radius: ActionRadius | None
+    feasible: bool | None
 
 
 class RuleRef(_Answer):
@@ -137,7 +137,7 @@ class RuleRef(_Answer):
     name: str
     text: str
     source: list[str] = []
-    comment: Optional[str] = None
+    comment: str | None = None
 
 
 class MotionRef(_Answer):
@@ -145,7 +145,7 @@ class MotionRef(_Answer):
 
     iri: str
     name: str
-    label: Optional[str] = None
+    label: str | None = None
 
 
 class TaskStep(_Answer):
@@ -161,8 +161,8 @@ class Inference(_Answer):
 
     task: Match
     ingredients: list[IngredientMatch]
-    tool: Optional[ObjectMatch]
-    container: Optional[ObjectMatch]
+    tool: ObjectMatch | None
+    container: ObjectMatch | None
     signature: list[str] = Field(min_length=1)
     rule: RuleRef
     motion: MotionRef
@@ -182,8 +182,8 @@ class VocabularyTerm(_Answer):
     label: str
     synonyms: list[str] = []
     verb_forms: list[str] = []
-    type: Optional[str] = None
-    dimensions: Optional[list[float]] = None
+    type: str | None = None
+    dimensions: list[float] | None = None
 
 
 class VocabularyIngredient(VocabularyTerm):
@@ -222,9 +222,9 @@ class SimulationSettings(_Request):
     model_config = ConfigDict(json_schema_extra={"examples": [{"force": True, "repetitions": 2}]})
 
     force: Annotated[bool, Strict()] = Field(False, description="Run a motion the tool does not fit, to see the contacts.")
-    density: Optional[Annotated[float, Strict(), Field(gt=0, le=MAX_DENSITY, allow_inf_nan=False)]] = Field(
+    density: Annotated[float, Strict(), Field(gt=0, le=MAX_DENSITY, allow_inf_nan=False)] | None = Field(
         None, description="Waypoints per metre of path (default 250).")
-    repetitions: Optional[Annotated[int, Strict(), Field(ge=1, le=MAX_REPETITIONS)]] = Field(
+    repetitions: Annotated[int, Strict(), Field(ge=1, le=MAX_REPETITIONS)] | None = Field(
         None, description="Repetitions of each motion (default per motion).")
 
 
@@ -236,7 +236,7 @@ class SimulationRequest(InferenceRequest):
          "settings": {"repetitions": 1}},
     ]})
 
-    settings: Optional[SimulationSettings] = None
+    settings: SimulationSettings | None = None
 
 
 class SimulationCreated(_Answer):
@@ -262,9 +262,9 @@ class SimulationMetrics(_Answer):
     waypoints: int = Field(ge=1)
     sim_time_s: float = Field(ge=0)
     wall_time_s: float = Field(ge=0)
-    realtime_factor: Optional[float] = None
-    planned_max_radius_m: Optional[float] = None
-    container_moved_mm: Optional[float] = None
+    realtime_factor: float | None = None
+    planned_max_radius_m: float | None = None
+    container_moved_mm: float | None = None
 
 
 class Phase(_Answer):
@@ -273,10 +273,10 @@ class Phase(_Answer):
     name: str
     ok: bool
     wall_time_s: float = Field(ge=0)
-    sim_time_s: Optional[float] = None
-    contacts: Optional[int] = None
-    task_tree_step: Optional[int] = None
-    reason: Optional[str] = None
+    sim_time_s: float | None = None
+    contacts: int | None = None
+    task_tree_step: int | None = None
+    reason: str | None = None
 
 
 Points = list[Annotated[list[float], Field(min_length=3, max_length=3)]]
@@ -301,18 +301,18 @@ class SimulationResult(_Answer):
     """A finished run: what it did, what it measured, and links to its pictures and waypoints."""
 
     motions: list[str] = Field(min_length=1)
-    feasible: Optional[bool] = None
-    forced: Optional[bool] = None
+    feasible: bool | None = None
+    forced: bool | None = None
     metrics: SimulationMetrics
     phases: list[Phase]
-    setup: Optional[dict[str, Any]] = Field(
+    setup: dict[str, Any] | None = Field(
         None, description="The robot, the fixture holding the container, the tool and container bodies, the settings.")
-    trajectory: Optional[TrajectoryPair] = None
+    trajectory: TrajectoryPair | None = None
     warnings: list[str] = []
     snapshot_url: str
     plot_url: str
-    planned_csv_url: Optional[str] = None
-    executed_csv_url: Optional[str] = None
+    planned_csv_url: str | None = None
+    executed_csv_url: str | None = None
 
 
 # ---- errors
@@ -333,36 +333,36 @@ class ErrorDetail(_Answer):
 
     code: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     message: str = Field(min_length=1)
-    field: Optional[str] = None
-    input: Optional[str] = None
-    suggestions: Optional[list[Suggestion]] = None
-    signature: Optional[list[str]] = None
-    supported: Optional[list[list[str]]] = None
-    task: Optional[str] = None
-    line: Optional[int] = Field(None, ge=1)
-    column: Optional[int] = Field(None, ge=1)
-    keyword: Optional[str] = None
-    limit_s: Optional[float] = None
-    limit_bytes: Optional[int] = None
-    limit_depth: Optional[int] = None
-    limit_mb: Optional[int] = None
-    exit_code: Optional[int] = None
-    maximum: Optional[float] = None
-    format: Optional[str] = Field(None, description="The syntax the file was read as, or looked like.")
-    tried: Optional[list[str]] = Field(None, description="The syntaxes tried, best guess first.")
-    formats: Optional[list[str]] = None
-    reason: Optional[Literal["external_entity", "external_dtd", "parameter_entity", "entity_expansion", "nesting",
-                             "remote_context"]] = Field(None, description="Why an unsafe input was refused.")
-    entity: Optional[str] = None
-    id: Optional[str] = None
-    motion: Optional[str] = Field(None, description="The motion the tool does not fit (infeasible_motion).")
-    action_radius: Optional[ActionRadius] = None
-    container_extent_m: Optional[float] = None
-    tool_extent_m: Optional[float] = None
-    limit: Optional[int] = Field(None, description="How many simulations the queue holds (queue_full).")
-    status: Optional[Literal["queued", "running", "done", "failed"]] = None
-    phase: Optional[str] = Field(None, description="The phase of a simulation that failed.")
-    phases: Optional[list[dict[str, Any]]] = None
+    field: str | None = None
+    input: str | None = None
+    suggestions: list[Suggestion] | None = None
+    signature: list[str] | None = None
+    supported: list[list[str]] | None = None
+    task: str | None = None
+    line: int | None = Field(None, ge=1)
+    column: int | None = Field(None, ge=1)
+    keyword: str | None = None
+    limit_s: float | None = None
+    limit_bytes: int | None = None
+    limit_depth: int | None = None
+    limit_mb: int | None = None
+    exit_code: int | None = None
+    maximum: float | None = None
+    format: str | None = Field(None, description="The syntax the file was read as, or looked like.")
+    tried: list[str] | None = Field(None, description="The syntaxes tried, best guess first.")
+    formats: list[str] | None = None
+    reason: Literal["external_entity", "external_dtd", "parameter_entity", "entity_expansion", "nesting",
+                             "remote_context"] | None = Field(None, description="Why an unsafe input was refused.")
+    entity: str | None = None
+    id: str | None = None
+    motion: str | None = Field(None, description="The motion the tool does not fit (infeasible_motion).")
+    action_radius: ActionRadius | None = None
+    container_extent_m: float | None = None
+    tool_extent_m: float | None = None
+    limit: int | None = Field(None, description="How many simulations the queue holds (queue_full).")
+    status: Literal["queued", "running", "done", "failed"] | None = None
+    phase: str | None = Field(None, description="The phase of a simulation that failed.")
+    phases: list[dict[str, Any]] | None = None
 
 
 class ErrorBody(_Answer):
@@ -377,9 +377,9 @@ class Simulation(_Answer):
     id: str
     status: Literal["queued", "running", "done", "failed"]
     progress: float = Field(ge=0, le=1)
-    phase: Optional[str] = Field(None, description="The phase running or last done.")
-    result: Optional[SimulationResult]
-    error: Optional[ErrorDetail]
+    phase: str | None = Field(None, description="The phase running or last done.")
+    result: SimulationResult | None
+    error: ErrorDetail | None
 
 
 # ---- ontologies
@@ -404,7 +404,7 @@ class Ontology(_Answer):
     format: Literal[tuple(FORMATS)]  # type: ignore[valid-type]
     stats: OntologyStats
     imports: list[str] = Field(description="owl:imports IRIs, never fetched.")
-    ontology_iri: Optional[str]
+    ontology_iri: str | None
     created: datetime
 
 
@@ -478,11 +478,11 @@ class VisNode(_Answer):
     label: str
     group: str
     kind: Literal["class", "thing", "expression", "value", "datatype", "individual", "property"]
-    iri: Optional[str] = None
-    title: Optional[str] = None
-    shape: Optional[str] = None
-    x: Optional[float] = None
-    y: Optional[float] = None
+    iri: str | None = None
+    title: str | None = None
+    shape: str | None = None
+    x: float | None = None
+    y: float | None = None
 
 
 class VisEdge(_Answer):
@@ -495,16 +495,16 @@ class VisEdge(_Answer):
     to: str
     label: str
     kind: Literal["subClassOf", "equivalentClass", "implicit", "restriction", "operand", "type", "subPropertyOf"]
-    dashes: Optional[bool] = None
-    arrows: Optional[str] = None
+    dashes: bool | None = None
+    arrows: str | None = None
 
 
 class Group(_Answer):
     """A group of nodes for the legend."""
 
     label: str
-    iri: Optional[str] = None
-    classes: Optional[int] = None
+    iri: str | None = None
+    classes: int | None = None
 
 
 class GraphStats(_Answer):
@@ -540,8 +540,8 @@ class SearchHit(_Answer):
 
     id: str
     label: str
-    iri: Optional[str] = None
-    group: Optional[str] = None
+    iri: str | None = None
+    group: str | None = None
     score: float
     match: Literal["exact", "prefix", "word", "fuzzy"]
     parents: list[Brief]
@@ -562,7 +562,7 @@ class Pick(_Answer):
     label: str
     kind: str
     group: str
-    iri: Optional[str] = None
+    iri: str | None = None
 
 
 class Subjects(_Answer):
@@ -639,7 +639,7 @@ class SparqlRequest(_Request):
 
     query: Annotated[str, Strict(), StringConstraints(min_length=1, pattern=NOT_BLANK)] = Field(
         description="One query of at most 100 KB (UTF-8).")
-    timeout_s: Optional[Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]] = Field(
+    timeout_s: Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)] | None = Field(
         None, description="The time limit in seconds; at most, and by default, the server's SPARQL_TIMEOUT_S (10).")
 
     @field_validator("timeout_s")
@@ -658,9 +658,9 @@ class SparqlTerm(_Answer):
 
     type: Literal["uri", "literal", "bnode", "triple"]
     value: str | dict[str, Any] = Field(description="A string; for a triple term, its subject, predicate and object.")
-    lang: Optional[str] = Field(None, alias="xml:lang")
-    dir: Optional[Literal["ltr", "rtl"]] = Field(None, alias="its:dir")
-    datatype: Optional[str] = None
+    lang: str | None = Field(None, alias="xml:lang")
+    dir: Literal["ltr", "rtl"] | None = Field(None, alias="its:dir")
+    datatype: str | None = None
 
 
 class AskHead(_Answer):
@@ -693,7 +693,7 @@ class SelectResults(_Answer):
 
     head: Vars
     results: Bindings
-    truncated: Optional[Literal[True]] = None
+    truncated: Literal[True] | None = None
 
 
 class SparqlResults(RootModel[AskResults | SelectResults]):
