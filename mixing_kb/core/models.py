@@ -20,11 +20,6 @@ from .ontologies.graph import VIEWS
 from .ontologies.loading import FORMATS
 from .ontologies.query_builder import MAX_TRIPLES
 
-__all__ = [
-    "parse", "InferenceRequest", "Inference", "MotionEntry", "ActionRadius", "SimulationSettings",
-    "SimulationRequest", "SparqlRequest", "ErrorBody", "SchemaGenerator",
-]
-
 MAX_NAME = 200
 MAX_INGREDIENTS = 50
 MAX_DIMENSION_M = 10.0
