@@ -78,7 +78,7 @@ class InferenceRequest(_Request):
         return parse(cls, {k: v for k, v in kwargs.items() if v is not None})
 
 
-class Match(_Answer):
+class NameMatch(_Answer):
     """How one name of the request was resolved, and how well it matched (0 to 100)."""
 
     input: str | None
@@ -89,13 +89,13 @@ class Match(_Answer):
     score: float | None = Field(None, ge=0, le=100)
 
 
-class IngredientMatch(Match):
+class IngredientMatch(NameMatch):
     """A resolved ingredient with its ingredient type."""
 
     type: str
 
 
-class ObjectMatch(Match):
+class ObjectMatch(NameMatch):
     """The tool or the container: its match, when named, and the size used."""
 
     dimensions: Size | None = None
@@ -154,7 +154,7 @@ class TaskStep(_Answer):
 class Inference(_Answer):
     """The answer to an inference request: the motions, their parameters and action radii, the task tree."""
 
-    task: Match
+    task: NameMatch
     ingredients: list[IngredientMatch]
     tool: ObjectMatch | None
     container: ObjectMatch | None

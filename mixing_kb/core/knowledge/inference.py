@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from ..errors import MissingDimensionsError, NoRuleError, ReasonerError
 from ..models import (
-    IngredientMatch, Inference, InferenceRequest, Match as MatchModel, MotionEntry, MotionRef,
-    ObjectMatch, RuleRef, TaskStep,
+    IngredientMatch, Inference, InferenceRequest, MotionEntry, MotionRef, NameMatch, ObjectMatch, RuleRef, TaskStep,
 )
 from .base import MIX, KnowledgeBase, Term, local_name
 from .names import Match
@@ -142,7 +141,7 @@ class Engine:
             warnings.append("No tool was named, so no action radii were computed; the task tree lists the tools that fit.")
 
         return Inference(
-            task=MatchModel(**task.to_dict()),
+            task=NameMatch(**task.to_dict()),
             ingredients=[IngredientMatch(**m.to_dict(), type=m.term.type) for m in ingredients],
             tool=self._object_match(tool_match, tool_dims, tool_src, request.tool_dimensions),
             container=self._object_match(container_match, cont_dims, cont_src, request.container_dimensions),
