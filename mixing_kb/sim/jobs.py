@@ -29,6 +29,7 @@ from mixing_kb.core.errors import (
     WorkerDiedError,
 )
 from mixing_kb.core.files import write_atomic
+from mixing_kb.core.models import Inference
 from mixing_kb.core.workers import Died, QueueFull, TimedOut, WorkerPool, report
 
 STATUSES = ("queued", "running", "done", "failed")
@@ -54,7 +55,7 @@ def _work(folder: str) -> None:
 
     try:
         job = json.loads((Path(folder) / "job.json").read_text(encoding="utf-8"))
-        run = simulate(job["inference"], Settings(**job["settings"]), progress=progress)
+        run = simulate(Inference.model_validate(job["inference"]), Settings(**job["settings"]), progress=progress)
         write_run(Path(folder), run.files())
     except MixingError:
         raise
@@ -92,7 +93,7 @@ class SimulationJobs:
 
     # ---- asking
 
-    def submit(self, inference: dict[str, Any], settings: dict[str, Any] | None = None) -> str:
+    def submit(self, inference: Inference, settings: dict[str, Any] | None = None) -> str:
         """Queue one simulation of an inference answer; QueueFullError when max_queued are waiting already."""
         settings = dict(settings or {})
         with self._lock:
@@ -100,7 +101,7 @@ class SimulationJobs:
             folder = self.root / job_id
             folder.mkdir()
             write_atomic(folder / "job.json", json.dumps(
-                {"inference": inference, "settings": settings, "created": time.time()}, ensure_ascii=False
+                {"inference": inference.model_dump(mode="json"), "settings": settings, "created": time.time()}, ensure_ascii=False
             ).encode())
             self._set(job_id, status="queued", progress=0.0)
             try:
