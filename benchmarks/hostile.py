@@ -30,12 +30,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from goals import report  # noqa: E402
-
 from werkzeug.test import EnvironBuilder, run_wsgi_app  # noqa: E402
 
 from app import create_app  # noqa: E402
 from chromium import serve  # noqa: E402
+from goals import report  # noqa: E402
 from mixing_kb.core.errors import QueryAbortedError, QueryError, QueryRefusedError, UnsafeInputError  # noqa: E402
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY  # noqa: E402
 from mixing_kb.core.ontologies.loading import load_bytes  # noqa: E402

@@ -50,7 +50,7 @@ def _table(*header: str) -> list[dict[str, str]]:
     if len(found) != 1:
         raise LookupError(f"{KNOWLEDGE}: expected one table with the header {' | '.join(header)}, found {len(found)}")
     head, *rows = found[0]
-    return [dict(zip(head, row)) for row in rows]
+    return [dict(zip(head, row, strict=True)) for row in rows]
 
 
 def rule_table() -> dict[tuple[str, str], list[str] | None]:

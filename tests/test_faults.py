@@ -16,8 +16,8 @@ from urllib.parse import quote
 import pytest
 
 from app import create_app
-from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from conftest import ROOT
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from probes import HANG_S, wait_until
 
 OWL = "http://www.w3.org/2002/07/owl#"
@@ -120,7 +120,7 @@ def test_half_written_uploads_are_never_listed_or_read_back(tmp_path, closing):
         "half_meta": "B" * 22,                       # meta.json cut short
         "no_data": "C" * 22,                         # meta.json, but no data.nt
     }
-    for kind, name in fakes.items():
+    for name in fakes.values():
         shutil.copytree(root / good, root / name)
         meta = json.loads((root / good / "meta.json").read_text())
         (root / name / "meta.json").write_text(json.dumps({**meta, "id": name}))
@@ -214,9 +214,9 @@ def test_many_requests_to_one_ontology_at_once_give_identical_answers(tmp_path, 
     with ThreadPoolExecutor(16) as pool:
         everyone = list(pool.map(one_thread, range(16)))
     first = everyone[0]
-    assert all(status == 200 for status, _ in first), [(r[1], s) for r, (s, _) in zip(requests, first) if s != 200]
+    assert all(status == 200 for status, _ in first), [(r[1], s) for r, (s, _) in zip(requests, first, strict=True) if s != 200]
     for answers in everyone[1:]:
-        for (url, (status, body)), (_, expected) in zip(zip((r[1] for r in requests), answers), first):
+        for (url, (status, body)), (_, expected) in zip(zip((r[1] for r in requests), answers, strict=True), first, strict=True):
             assert status == 200 and body == expected, url
 
 
@@ -292,11 +292,11 @@ def test_a_process_killed_mid_upload_leaves_only_whole_uploads(tmp_path, closing
     for kill_when in ("the next upload started", "a write folder appeared"):
         earlier = set(root.glob(".tmp-*"))  # what an earlier kill left, kept until it is old
         child = Uploader(instance)
-        child.wait_for(lambda: len(child.finished()) >= 2, "finished two uploads")
+        child.wait_for(lambda child=child: len(child.finished()) >= 2, "finished two uploads")
         if kill_when == "the next upload started":
-            child.wait_for(lambda: child.lines[-1] == ["posting"], "started its next upload")
+            child.wait_for(lambda child=child: child.lines[-1] == ["posting"], "started its next upload")
         else:
-            wait_until(lambda: set(root.glob(".tmp-*")) - earlier, "a new write folder in the store", every_s=0.0005)
+            wait_until(lambda earlier=earlier: set(root.glob(".tmp-*")) - earlier, "a new write folder in the store", every_s=0.0005)
         finished = child.kill()
         assert len(finished) >= 2, child.lines
         done += finished

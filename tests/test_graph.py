@@ -11,12 +11,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import data_path
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.graph import OWL, RDF, RDFS, THING, build_graph
 from mixing_kb.core.ontologies.query_builder import QueryBuilder, predicate_of
 from mixing_kb.core.ontologies.search import ClassIndex
 from mixing_kb.core.ontologies.synthetic import generate
-from conftest import data_path
 
 FUNCTIONAL = {"SOMA-HOME.owl", "DUL.owl", "general_import.owl"}
 REAL_FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]

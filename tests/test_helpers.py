@@ -14,7 +14,6 @@ from mixing_kb.core.cache import Cache
 from mixing_kb.core.files import TEMPORARY_PREFIX, atomic_folder, write_atomic
 from mixing_kb.core.namespaces import MIX, OWL, local_name
 
-
 # ---- files
 
 

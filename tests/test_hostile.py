@@ -27,11 +27,11 @@ import pytest
 from werkzeug.test import EnvironBuilder, run_wsgi_app
 
 from app import create_app
+from chromium import serve
+from conftest import data_path
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
 from probes import HANG_S, cpu_seconds, parser_calls, wait_until
-from chromium import serve
-from conftest import data_path
 from syntaxes import in_every_syntax
 
 RDF_ROOT = '<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:owl="http://www.w3.org/2002/07/owl#">'
@@ -514,7 +514,7 @@ def test_a_live_server_answers_413_while_the_client_has_sent_only_the_headers(ti
                     if not chunk:
                         break
                     answer += chunk
-            except socket.timeout:
+            except TimeoutError:
                 pytest.fail(f"no answer within the {HANG_S:g} s hang guard: the server waits for the body")
     assert answer.startswith(b"HTTP/1.1 413") and b'"too_large"' in answer
 

@@ -13,12 +13,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import data_path
 from mixing_kb.core.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
 from probes import parser_calls
 from syntaxes import PREFIXES, in_every_syntax
-from conftest import data_path
 
 OWL_CLASS = ox.NamedNode("http://www.w3.org/2002/07/owl#Class")
 RDF_TYPE = ox.NamedNode("http://www.w3.org/1999/02/22-rdf-syntax-ns#type")

@@ -7,8 +7,8 @@ import io
 import pytest
 
 from app import create_app
-from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from conftest import data_path
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 <http://x.org/o> a owl:Ontology . <http://x.org/o#A> a owl:Class .

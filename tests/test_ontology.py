@@ -5,18 +5,18 @@ from __future__ import annotations
 import importlib.util
 import os
 import re
+import shutil
 import subprocess
 import sys
-import shutil
 
 import pytest
 from rdflib import Graph, URIRef
 from rdflib.namespace import OWL, RDF
 
 import spec
+from conftest import ROOT, data_path
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.knowledge.base import MIX
-from conftest import ROOT, data_path
 
 SWRL_IMP = URIRef("http://www.w3.org/2003/11/swrl#Imp")
 

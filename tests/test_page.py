@@ -11,9 +11,9 @@ import pytest
 from playwright.sync_api import expect
 
 from app import create_app
-from mixing_kb.core.ontologies.loading import load_bytes
 from chromium import screenshot, serve
 from conftest import data_path
+from mixing_kb.core.ontologies.loading import load_bytes
 
 MIX = "http://www.ease-crc.org/ont/mixing#"
 READY = "[data-testid=graph][data-state=ready]"

@@ -9,11 +9,11 @@ from rdflib import Graph, Literal, URIRef
 from rdflib.namespace import RDF, RDFS
 
 import spec
+from conftest import data_path
 from mixing_kb.core.errors import KnowledgeBaseError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY, KnowledgeBase
 from mixing_kb.core.knowledge.base import MIX, local_name
 from mixing_kb.core.knowledge.rules import SWRL
-from conftest import data_path
 
 TYPES = ["LiquidIngredient", "PowderIngredient", "SemiLiquidIngredient", "SolidIngredient"]
 SIGNATURES = [frozenset(c) for n in range(1, 5) for c in combinations(TYPES, n)]
@@ -71,7 +71,7 @@ def test_rule_text_reads_like_protege(kb):
 def test_the_published_miswired_rule_is_refused():
     # The original StirLiquidPowder binds hasIngredient to ?ing1 twice; the powder is never linked.
     with pytest.raises(KnowledgeBaseError, match="StirLiquidPowder"):
-        KnowledgeBase.from_file(data_path("ontologies", "reference", "mixing-original.owl")).rules
+        _ = KnowledgeBase.from_file(data_path("ontologies", "reference", "mixing-original.owl")).rules
 
 
 def _graph_with_extra_rule(name, head):
@@ -98,7 +98,7 @@ def _graph_with_extra_rule(name, head):
 def test_two_rules_disagreeing_on_one_signature_are_refused():
     g = _graph_with_extra_rule("StirLiquidAgain", "WhirlstormMotion")
     with pytest.raises(KnowledgeBaseError, match="disagree"):
-        KnowledgeBase(g).rules
+        _ = KnowledgeBase(g).rules
 
 
 def test_a_duplicate_rule_that_agrees_is_accepted():
@@ -111,4 +111,4 @@ def test_an_ontology_without_rules_is_refused():
     for rule in list(g.subjects(RDF.type, SWRL.Imp)):
         g.remove((rule, None, None))
     with pytest.raises(KnowledgeBaseError, match="no SWRL rules"):
-        KnowledgeBase(g).rules
+        _ = KnowledgeBase(g).rules

@@ -187,8 +187,13 @@ def test_typed_literals_and_blank_nodes_match_pyoxigraphs_serializer(runner, nt_
     types = {b["o"]["type"] for b in answer["results"]["bindings"]} | {b["s"]["type"] for b in answer["results"]["bindings"]}
     assert {"bnode", "literal"} <= types
     expected = json.loads(local_store.query(query).serialize(format=ox.QueryResultsFormat.JSON))
+
     # blank node labels (and so the order of rows) are per store; compare everything else
-    strip = lambda rows: sorted(json.dumps({k: (v if v["type"] != "bnode" else "b") for k, v in r.items()}, sort_keys=True) for r in rows)
+    def strip(rows):
+        return sorted(
+            json.dumps({k: (v if v["type"] != "bnode" else "b") for k, v in r.items()}, sort_keys=True) for r in rows
+        )
+
     assert strip(answer["results"]["bindings"]) == strip(expected["results"]["bindings"])
 
 

@@ -9,10 +9,10 @@ import threading
 import pyoxigraph as ox
 import pytest
 
+from conftest import data_path
 from mixing_kb.core.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.store import OntologyStore, Record
-from conftest import data_path
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 @prefix : <http://x.org/o#> .

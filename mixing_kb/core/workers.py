@@ -282,11 +282,13 @@ class WorkerPool:
 
     # ---- the driving threads
 
-    def _drive(self, worker: _Worker | None, task: _Task | None) -> None:
-        """Run task on worker, then the queued tasks as long as there are some; then leave the worker idle."""
-        generation = worker.generation
+    def _drive(self, first: _Worker, task: _Task | None) -> None:
+        """Run task on first, then the queued tasks as long as there are some; then leave the worker idle."""
+        generation = first.generation
+        worker: _Worker | None = first
         try:
             while task is not None:
+                assert worker is not None  # a task is kept below only with a worker to run it
                 keep, replace = self._execute(worker, task)
                 if keep and self.tasks_per_worker is not None and worker.tasks >= self.tasks_per_worker:
                     keep = False  # retired: the next task gets a new one
@@ -336,7 +338,9 @@ class WorkerPool:
             return False, False
         try:
             if task.on_start is not None:
-                task.on_start(worker.process.pid)
+                pid = worker.process.pid
+                assert pid is not None  # wait_ready saw the process started
+                task.on_start(pid)
             worker.conn.send(task.args)
         except (EOFError, OSError):
             future.set_exception(Died(worker.exit_code()))
@@ -350,6 +354,7 @@ class WorkerPool:
             while True:
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
+                    assert task.timeout_s is not None  # there is a deadline only for a limit
                     worker.stop()
                     future.set_exception(TimedOut(task.timeout_s))
                     return False, True

@@ -47,7 +47,7 @@ class KnowledgeBase:
         self._build()
 
     @classmethod
-    def from_file(cls, path: str | Path = DEFAULT_ONTOLOGY) -> "KnowledgeBase":
+    def from_file(cls, path: str | Path = DEFAULT_ONTOLOGY) -> KnowledgeBase:
         """Parse an ontology file into a knowledge base."""
         path = Path(path)
         graph = Graph()

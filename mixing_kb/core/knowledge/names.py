@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
+from typing import Any
 
 from rapidfuzz import fuzz, process
 
@@ -85,7 +86,7 @@ class NameResolver:
         if hit is not None:
             return Match(text, hit[0], hit[1], 100.0)
         ranked = self._ranked(key, 5) if key else []
-        suggestions = [
+        suggestions: list[dict[str, Any]] = [
             {"label": term.label, "iri": term.iri, "score": round(score, 1)} for term, _, score in ranked
         ]
         if not ranked or ranked[0][2] < self.threshold:

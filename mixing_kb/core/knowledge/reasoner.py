@@ -112,7 +112,8 @@ class HermitReasoner:
             return None
 
         for eq in cls.equivalent_to:
-            step, parts = some(eq, mixing.hasMotion), []
+            step = some(eq, mixing.hasMotion)
+            parts: list = []
             while step is not None:
                 parts.extend(c for c in conjuncts(step) if isinstance(c, owlready2.ThingClass))
                 step = some(step, mixing.followedBy)

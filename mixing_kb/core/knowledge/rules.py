@@ -25,11 +25,17 @@ _PERFORM_MOTION = namespaces.MIX + "performMotion"
 class _KnowledgeBase(Protocol):
     """The parts of a knowledge base (base.KnowledgeBase) that the rules read."""
 
-    graph: Graph
-    tasks: Mapping[str, Any]
-    motions: Mapping[str, Any]
-    ingredient_types: Mapping[str, Any]
-    ingredient_groups: Mapping[str, set[str]]
+    # read-only, so that a KnowledgeBase's dicts match these Mappings
+    @property
+    def graph(self) -> Graph: ...
+    @property
+    def tasks(self) -> Mapping[str, Any]: ...
+    @property
+    def motions(self) -> Mapping[str, Any]: ...
+    @property
+    def ingredient_types(self) -> Mapping[str, Any]: ...
+    @property
+    def ingredient_groups(self) -> Mapping[str, set[str]]: ...
 
     def is_subclass(self, node: URIRef, ancestor: URIRef) -> bool: ...
 
@@ -62,7 +68,7 @@ class Rule:
         return " ^ ".join(map(str, self.body)) + " -> " + " ^ ".join(map(str, self.head))
 
     def to_dict(self) -> dict:
-        out = {"iri": self.iri, "name": self.name, "text": self.text}
+        out: dict[str, Any] = {"iri": self.iri, "name": self.name, "text": self.text}
         if self.source:
             out["source"] = list(self.source)
         if self.comment:
@@ -148,7 +154,7 @@ class RuleTable:
                         self.table[(task, signature)] = rule
 
     @classmethod
-    def from_knowledge_base(cls, kb: _KnowledgeBase) -> "RuleTable":
+    def from_knowledge_base(cls, kb: _KnowledgeBase) -> RuleTable:
         nodes = sorted(n for n in kb.graph.subjects(RDF.type, SWRL.Imp) if isinstance(n, URIRef))
         if not nodes:
             raise KnowledgeBaseError("The ontology holds no SWRL rules.")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 __all__ = ["Term", "Motion"]
 
@@ -23,7 +24,7 @@ class Term:
     parents: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        out = {"iri": self.iri, "name": self.name, "label": self.label}
+        out: dict[str, Any] = {"iri": self.iri, "name": self.name, "label": self.label}
         if self.synonyms:
             out["synonyms"] = list(self.synonyms)
         if self.verb_forms:

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import orjson
 from dataclasses import dataclass, field
+
+import orjson
 
 from ..cache import Cache
 from .graph import OntologyGraph, build_graph

@@ -7,8 +7,8 @@ import gc
 import hashlib
 import re
 from collections import defaultdict
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 import pyoxigraph as ox
 
@@ -128,7 +128,9 @@ class Edge:
     expression: str | None = None  # the expression node this edge belongs to, for views
 
     def to_vis(self) -> dict:
-        out = {"id": self.id, "from": self.source, "to": self.target, "label": self.label, "kind": self.kind}
+        out: dict[str, str | bool] = {
+            "id": self.id, "from": self.source, "to": self.target, "label": self.label, "kind": self.kind,
+        }
         if self.kind == "equivalentClass" or self.via == "equivalentClass":
             out["dashes"] = True
         if self.kind in ("subClassOf", "implicit", "equivalentClass"):
@@ -440,6 +442,7 @@ class _Builder:
         prop_label = self.property_label(prop)
         # Reached as the filler of another restriction, this restriction is the owner's own node.
         rvar = owner.var if via == "filler" else "?r_" + _hash(owner.id, via, self.render(expr))[:8]
+        assert rvar is not None  # that node is an expression node, and those always have a var
         link = self._membership(owner, via, rvar)
         for pred, word in RESTRICTION_KINDS.items():
             if pred not in b:

@@ -188,6 +188,7 @@ def _run(path: str, key: tuple, query: str, max_rows: int) -> dict[str, Any]:
 
 def _store(path: str, key: tuple) -> ox.Store:
     """The in-memory store of an N-Triples file, from the LRU or loaded now."""
+    assert _stores is not None, "the worker's initializer opens the LRU"
     store = _stores.get(key)
     if store is not None:
         return store
@@ -218,13 +219,15 @@ def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
     try:
         result = store.query(query)
         if isinstance(result, ox.QueryBoolean):
-            return json.loads(result.serialize(format=ox.QueryResultsFormat.JSON))
+            body = result.serialize(format=ox.QueryResultsFormat.JSON)
+            assert body is not None  # given no output, serialize returns the bytes
+            return json.loads(body)
         if isinstance(result, ox.QuerySolutions):
             names = [v.value for v in result.variables]
-            rows = ({n: _term(t) for n, t in zip(names, s) if t is not None} for s in result)
+            rows = ({n: _term(t) for n, t in zip(names, s, strict=True) if t is not None} for s in result)
         else:
             names = list(_TRIPLE_VARS)
-            rows = ({n: _term(t) for n, t in zip(names, (t.subject, t.predicate, t.object))} for t in result)
+            rows = ({n: _term(t) for n, t in zip(names, (t.subject, t.predicate, t.object), strict=True)} for t in result)
         bindings = list(islice(rows, max_rows))
         truncated = next(rows, None) is not None
     except SyntaxError as exc:

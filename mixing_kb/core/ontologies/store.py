@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import builtins
 import hashlib
 import json
 import os
@@ -21,7 +22,7 @@ import time
 import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pyoxigraph as ox
@@ -141,7 +142,8 @@ class OntologyStore:
         records.sort(key=lambda r: (r.created, r.id))
         return [self._bundled(), *records]
 
-    def triples(self, id: str) -> list[ox.Triple]:
+    # builtins.list: in the class body, list is the method above
+    def triples(self, id: str) -> builtins.list[ox.Triple]:
         """The ontology's triples, read from its data.nt and kept in a small LRU."""
         path = self.ntriples_path(id)
         key = f"{id}@{self.get(id).created}"
@@ -227,7 +229,7 @@ class OntologyStore:
             fresh = False
         if not fresh:
             loaded = load_bytes(source, filename=self.bundled.name)
-            created = _iso(datetime.fromtimestamp(info.st_mtime, timezone.utc))
+            created = _iso(datetime.fromtimestamp(info.st_mtime, UTC))
             meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created) | {"source_sha256": digest}
             folder.mkdir(exist_ok=True)
             _write_ntriples(folder / "data.nt", loaded.triples)
@@ -237,7 +239,9 @@ class OntologyStore:
             self._bundled_record, self._bundled_version = record, version
         return record
 
-    def _write_folder(self, id: str, files: dict[str, bytes], triples: list[ox.Triple], meta: dict) -> None:
+    def _write_folder(
+        self, id: str, files: dict[str, bytes], triples: builtins.list[ox.Triple], meta: dict
+    ) -> None:
         """Write every file of an upload in a temporary folder, then rename it into place."""
         with atomic_folder(self.root / id) as tmp:
             for name, content in files.items():
@@ -304,7 +308,7 @@ def _not_found(id) -> OntologyNotFoundError:
 
 
 def _now() -> str:
-    return _iso(datetime.now(timezone.utc))
+    return _iso(datetime.now(UTC))
 
 
 def _iso(moment: datetime) -> str:
