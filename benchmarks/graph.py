@@ -179,8 +179,11 @@ def main(argv=None) -> int:
     real = {name: results[name][0] for name in REAL if name in results and "parse_s" in results[name][0]}
     if real:
         slowest = max(real, key=lambda name: real[name]["parse_s"])
-        goals.append((f"each real ontology loaded in its own syntax in under 2 s (slowest {real[slowest]['parse_s']:.3f} s, "
-                      f"{slowest})", real[slowest]["parse_s"] < 2.0))
+        goals.append((
+            f"each real ontology loaded in its own syntax in under 2 s (slowest {real[slowest]['parse_s']:.3f} s, "
+            f"{slowest})",
+            real[slowest]["parse_s"] < 2.0,
+        ))
     if not args.quick:
         big_p, big_b = results["synthetic 50k classes (RDF/XML)"]
         goals += [

@@ -93,13 +93,16 @@ def deep(fmt: str, depth: int = 5000) -> bytes:
         "omn": "Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nObjectProperty: :p\nClass: :A\n SubClassOf: "
                + ":p some " * depth + ":C\n",
         "owlxml": f'<?xml version="1.0"?><Ontology xmlns="{OWL}" ontologyIRI="http://x.org/o">'
-                  '<SubClassOf><Class IRI="http://x.org/A"/>' + '<ObjectIntersectionOf><Class IRI="http://x.org/B"/>' * depth
+                  '<SubClassOf><Class IRI="http://x.org/A"/>'
+                  + '<ObjectIntersectionOf><Class IRI="http://x.org/B"/>' * depth
                   + '<Class IRI="http://x.org/C"/>' + "</ObjectIntersectionOf>" * depth + "</SubClassOf></Ontology>",
-        "jsonld": '{"@id": "http://x.org/s", "http://x.org/p": ' + '{"http://x.org/p": ' * depth + "1" + "}" * depth + "}",
+        "jsonld": '{"@id": "http://x.org/s", "http://x.org/p": '
+                  + '{"http://x.org/p": ' * depth + "1" + "}" * depth + "}",
         "rdfxml": RDF_HEAD[:-1] + ' xmlns:e="http://x.org/"><rdf:Description rdf:about="http://x.org/s">'
                   + "<e:p><rdf:Description>" * depth + "<e:q>1</e:q>" + "</rdf:Description></e:p>" * depth
                   + "</rdf:Description></rdf:RDF>",
-        "turtle": f"@prefix owl: <{OWL}> .\n<http://x.org/A> a owl:Class ; <http://www.w3.org/2000/01/rdf-schema#subClassOf> "
+        "turtle": f"@prefix owl: <{OWL}> .\n"
+                  "<http://x.org/A> a owl:Class ; <http://www.w3.org/2000/01/rdf-schema#subClassOf> "
                   + "[ a owl:Restriction ; owl:onProperty <http://x.org/p> ; owl:someValuesFrom " * depth
                   + "<http://x.org/A>" + " ]" * depth + " .\n",
     }[fmt]
@@ -191,7 +194,9 @@ def answered(client, status: int, method: str, url: str, **kwargs):
 
 def upload(client, data: bytes, name: str, status: int):
     def run():
-        response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), name)}, content_type="multipart/form-data")
+        response = client.post(
+            "/api/ontologies", data={"file": (io.BytesIO(data), name)}, content_type="multipart/form-data"
+        )
         assert response.status_code == status, (name, response.status_code, response.get_data()[:200])
     return run
 
@@ -232,10 +237,14 @@ def imports_read_back(client, fmt: str, data: bytes):
                                content_type="multipart/form-data")
         assert response.status_code == 201 and response.get_json()["imports"], response.get_json()
         oid = response.get_json()["id"]
-        for url in (f"/api/ontologies/{oid}/graph?views=classes,individuals,properties", f"/api/ontologies/{oid}/search?q=A",
-                    f"/api/ontologies/{oid}/query/subjects"):
+        for url in (
+            f"/api/ontologies/{oid}/graph?views=classes,individuals,properties",
+            f"/api/ontologies/{oid}/search?q=A",
+            f"/api/ontologies/{oid}/query/subjects",
+        ):
             assert client.get(url).status_code == 200
-        assert client.post(f"/api/ontologies/{oid}/sparql", json={"query": "SELECT * WHERE { ?s ?p ?o }"}).status_code == 200
+        answer = client.post(f"/api/ontologies/{oid}/sparql", json={"query": "SELECT * WHERE { ?s ?p ?o }"})
+        assert answer.status_code == 200
     return run
 
 
@@ -261,7 +270,7 @@ def runaway_then_ask(client, query: str) -> tuple[float, float]:
 
 
 def ask_beside_a_runaway(folder: Path) -> tuple[float, float]:
-    """Seconds for an ASK while a runaway query holds a worker: with a second worker started for it, then already running."""
+    """Seconds for an ASK while a runaway query holds a worker: with a second worker started for it, then running."""
     app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(folder / "beside")})
     ask = lambda: app.test_client().post("/api/ontologies/mixing/sparql", json=ASK).get_json()["boolean"]  # noqa: E731
     others = _workers()
@@ -309,12 +318,15 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="runs per case, the worst reported (default 3)")
     args = parser.parse_args(argv)
     repeat = args.repeat
-    print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; worst of {repeat} run(s) per case\n")
+    print(
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; worst of {repeat} run(s) per case\n"
+    )
     rows: list[tuple[str, str, float, float]] = []  # group, case, seconds, goal
 
     def case(group: str, name: str, seconds: float, goal: float) -> None:
         rows.append((group, name, seconds, goal))
-        print(f"  {name:58}{seconds * 1000:10.1f} ms   goal < {goal * 1000:.0f} ms{'' if seconds < goal else '   MISSED'}", flush=True)
+        missed = "" if seconds < goal else "   MISSED"
+        print(f"  {name:58}{seconds * 1000:10.1f} ms   goal < {goal * 1000:.0f} ms{missed}", flush=True)
 
     print("the loader, in-process")
     case("laughs", "billion laughs (RDF/XML)", worst(refusal(BOMBS["billion laughs"], "entity_expansion"), repeat), 0.1)
@@ -323,7 +335,8 @@ def main(argv=None) -> int:
         case("external", name, worst(refusal(data, reason), repeat), 0.05)
     for fmt in ("ofn", "omn", "owlxml", "jsonld", "rdfxml"):
         case("deep", f"5000 levels deep, {fmt}", worst(refusal(deep(fmt), "nesting"), repeat), 0.5)
-    case("chain", "a chain of 20000 blank nodes, N-Triples", worst(refusal(blank_chain(20_000), "nesting"), repeat), 2.0)
+    chain = worst(refusal(blank_chain(20_000), "nesting"), repeat)
+    case("chain", "a chain of 20000 blank nodes, N-Triples", chain, 2.0)
 
     folder = Path(tempfile.mkdtemp(prefix="hostile-bench-"))
     app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(folder / "instance"),
@@ -331,7 +344,8 @@ def main(argv=None) -> int:
     tiny = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(folder / "tiny"),
                        "MAX_UPLOAD_BYTES": 64 * 1024})
     client = app.test_client()
-    assert client.post("/api/ontologies/mixing/sparql", json=ASK).status_code == 200  # its workers started, as a server's are
+    # its workers started, as a server's are
+    assert client.post("/api/ontologies/mixing/sparql", json=ASK).status_code == 200
     print("\nthe HTTP API, through the test client")
     for name, data in BOMBS.items():
         case("http", f"upload: {name}", worst(upload(client, data, "bomb.owl", 422), repeat), 2.0)
@@ -343,10 +357,14 @@ def main(argv=None) -> int:
     slowest = max(worst(upload(client, TURTLE, name, 201), repeat) for name in HOSTILE_NAMES)
     case("http", f"upload under a hostile name (slowest of {len(HOSTILE_NAMES)})", slowest, 2.0)
     owl_import = f"<{CLOSED}/o.owl>"
-    for fmt, data in (("ttl", f"@prefix owl: <{OWL}> .\n<http://x.org/o> a owl:Ontology ; owl:imports {owl_import} .\n"
-                              "<http://x.org/o#A> a owl:Class .\n"),
-                      ("ofn", f"Prefix(:=<http://x.org/o#>)\nOntology(<http://x.org/o>\nImport({owl_import})\nDeclaration(Class(:A))\n)\n")):
-        case("http", f"an import listed, never fetched, read back ({fmt})", worst(imports_read_back(client, fmt, data.encode()), repeat), 2.0)
+    for fmt, data in (
+        ("ttl", f"@prefix owl: <{OWL}> .\n<http://x.org/o> a owl:Ontology ; owl:imports {owl_import} .\n"
+                "<http://x.org/o#A> a owl:Class .\n"),
+        ("ofn", f"Prefix(:=<http://x.org/o#>)\nOntology(<http://x.org/o>\nImport({owl_import})\n"
+                "Declaration(Class(:A))\n)\n"),
+    ):
+        seconds = worst(imports_read_back(client, fmt, data.encode()), repeat)
+        case("http", f"an import listed, never fetched, read back ({fmt})", seconds, 2.0)
     for name, body in JSON_BODIES.items():
         status = 413 if "limit" in name else 400
         slowest = max(worst(answered(client, status, "post", url, data=body, content_type="application/json"), repeat)
@@ -380,12 +398,14 @@ def main(argv=None) -> int:
     finally:
         limited.extensions["sparql_runner"].close()
     beside = [ask_beside_a_runaway(folder / str(i)) for i in range(repeat)]
-    print(f"  {'an ASK beside a runaway, its worker started for it':58}{max(cold for cold, _ in beside) * 1000:10.1f} ms"
+    slowest_cold = max(cold for cold, _ in beside)
+    print(f"  {'an ASK beside a runaway, its worker started for it':58}{slowest_cold * 1000:10.1f} ms"
           "   (a worker's start-up)")
     case("beside", "an ASK beside a runaway, on a worker already running", max(warm for _, warm in beside), 2.0)
     store = limited.extensions["ontology_store"]
     path = store.ntriples_path("mixing")
-    case("killed", "a query whose worker is killed 0.5 s in: its error", max(killed_mid_query(path) for _ in range(repeat)), 10.0)
+    killed = max(killed_mid_query(path) for _ in range(repeat))
+    case("killed", "a query whose worker is killed 0.5 s in: its error", killed, 10.0)
 
     groups: dict[str, list[tuple[str, float, float]]] = {}
     for group, name, seconds, goal in rows:

@@ -23,12 +23,12 @@
     │   ├── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
     │   └── QueryAbortedError        a query that stopped its worker, e.g. out of memory (422 query_aborted)
     └── SimulationError              a simulation that cannot start or did not finish (500 simulation_failed)
-        ├── InfeasibleMotionError    the tool does not fit the motion in the container (422 infeasible_motion, with the numbers)
+        ├── InfeasibleMotionError    the tool cannot do the motion in the container (422 infeasible_motion, with motion)
         ├── QueueFullError           too many simulations waiting already (429 queue_full, with limit)
         ├── SimulationNotFoundError  no simulation with that id (404 simulation_not_found)
         ├── SimulationNotReadyError  its files exist once it is done (404 simulation_not_ready, with status)
         ├── PhaseFailedError         a phase of the plan could not do its job (500 phase_failed, with phase and phases)
-        ├── SimulationTimeoutError   the worker ran past its time limit and was stopped (500 simulation_timeout, with limit_s)
+        ├── SimulationTimeoutError   ran past its time limit, its worker stopped (500 simulation_timeout, with limit_s)
         └── WorkerDiedError          the worker process ended without a result (500 worker_died, with exit_code)
 
 Every error turns into ``{"error": {"code", "message", ...fields}}`` through ``to_dict``.

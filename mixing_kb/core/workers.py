@@ -54,8 +54,10 @@ class Died(Exception):
     """The worker ended before it answered; exit_code is negative for a signal, None if unknown."""
 
     def __init__(self, exit_code: int | None) -> None:
-        how = f"was killed by signal {-exit_code}" if exit_code is not None and exit_code < 0 else f"exited with status {exit_code}"
-        super().__init__(how)
+        if exit_code is not None and exit_code < 0:
+            super().__init__(f"was killed by signal {-exit_code}")
+        else:
+            super().__init__(f"exited with status {exit_code}")
         self.exit_code = exit_code
 
 

@@ -90,9 +90,10 @@ class NameResolver:
             {"label": term.label, "iri": term.iri, "score": round(score, 1)} for term, _, score in ranked
         ]
         if not ranked or ranked[0][2] < self.threshold:
+            close = bool(suggestions) and suggestions[0]["score"] >= 60
             raise UnknownNameError(
                 f"No {self.category} is called {text!r}"
-                + (f"; did you mean {suggestions[0]['label']!r}?" if suggestions and suggestions[0]["score"] >= 60 else "."),
+                + (f"; did you mean {suggestions[0]['label']!r}?" if close else "."),
                 field=self.category, input=text, suggestions=suggestions,
             )
         if len(ranked) > 1 and ranked[1][2] == ranked[0][2]:

@@ -51,7 +51,9 @@ OPERATOR_SPARQL = {"AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl
 EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
                          *RESTRICTION_KINDS, *OPERATORS}
 VIEWS = ("classes", "individuals", "properties")
-_RELEVANT = frozenset(EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY})
+_RELEVANT = frozenset(
+    EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY}
+)
 
 PREFIXES = f"PREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX owl: <{OWL}>\n"
 
@@ -315,7 +317,10 @@ class _Builder:
         if iri in self.g.nodes:
             return self.g.nodes[iri]
         if data or iri.startswith(XSD) or iri == RDFS + "Literal":
-            label = self.label(iri) if iri in self.labels else ("xsd:" + iri[len(XSD):] if iri.startswith(XSD) else _local(iri))
+            if iri in self.labels:
+                label = self.label(iri)
+            else:
+                label = "xsd:" + iri[len(XSD):] if iri.startswith(XSD) else _local(iri)
             node = Node(iri, label, "datatype", "value", iri, iri, _iri(iri))
             self.g.nodes[iri] = node
             return node
@@ -354,7 +359,8 @@ class _Builder:
                     filler = b.get(OWL + "onClass") or b.get(OWL + "onDataRange")
                     value = self.render(b[pred][0], seen)
                     if word in ("min", "max", "exactly"):
-                        return f"({self.render(prop[0], seen)} {word} {value}" + (f" {self.render(filler[0], seen)})" if filler else ")")
+                        tail = f" {self.render(filler[0], seen)})" if filler else ")"
+                        return f"({self.render(prop[0], seen)} {word} {value}" + tail
                     if word == "Self":
                         return f"({self.render(prop[0], seen)} Self)"
                     return f"({self.render(prop[0], seen)} {word} {value})"
@@ -393,7 +399,9 @@ class _Builder:
             return f"{owner.var} owl:equivalentClass {var} ."
         if via == "filler":
             return ""  # the restriction edge that reached it already names it
-        return f"{owner.var} {OPERATOR_SPARQL[via]}/rdf:rest*/rdf:first {var} ." if via != "NOT" else f"{owner.var} owl:complementOf {var} ."
+        if via == "NOT":
+            return f"{owner.var} owl:complementOf {var} ."
+        return f"{owner.var} {OPERATOR_SPARQL[via]}/rdf:rest*/rdf:first {var} ."
 
     def operator(self, owner: Node, via: str, expr: str, op: str, members, depth: int) -> None:
         canon = self.render(expr)
@@ -407,7 +415,10 @@ class _Builder:
         self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
         link = self._membership(owner, via, var)
         pattern = tuple(p for p in (link, f"{var} {OPERATOR_SPARQL[op]} [] .") if p)
-        self.edge(owner, node, via if via in ("subClassOf", "equivalentClass") else "", "operand" if via not in ("subClassOf", "equivalentClass") else via, via, pattern)
+        if via in ("subClassOf", "equivalentClass"):
+            self.edge(owner, node, via, via, via, pattern)
+        else:
+            self.edge(owner, node, "", "operand", via, pattern)
         items = [members] if op == "NOT" else self.list_items(members)
         for item in items:
             if isinstance(item, str) and item.startswith("_:"):
@@ -422,7 +433,8 @@ class _Builder:
                     self.edge(node, target, "", "operand", op, pat)
             else:
                 target = self.value_node(nid, op, item)
-                self.edge(node, target, "", "operand", op, (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",))
+                pattern = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
+                self.edge(node, target, "", "operand", op, pattern)
 
     def individual_node(self, iri: str) -> Node:
         node = self.g.nodes.get(iri)
@@ -460,8 +472,12 @@ class _Builder:
                     target = self.wrapped(owner, via, expr, on, depth)
                     parts.append(f"{rvar} {'owl:onDataRange' if data else 'owl:onClass'} {target.var} .")
                 else:
-                    target = self.named_target(on, data=data) if isinstance(on, str) else self.value_node(owner.id, prop, on)
-                    parts.append(f"{rvar} {'owl:onDataRange' if OWL + 'onDataRange' in b else 'owl:onClass'} {target.var} .")
+                    if isinstance(on, str):
+                        target = self.named_target(on, data=data)
+                    else:
+                        target = self.value_node(owner.id, prop, on)
+                    on_what = "owl:onDataRange" if OWL + "onDataRange" in b else "owl:onClass"
+                    parts.append(f"{rvar} {on_what} {target.var} .")
             elif word == "Self":
                 label = f"{prop_label} Self"
                 target = owner
@@ -494,7 +510,8 @@ class _Builder:
                 nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
                 var = "?x_" + nid[2:10]
                 if nid not in self.g.nodes:
-                    self.g.nodes[nid] = Node(nid, op if op != "ONE OF" else canon, "expression", "expression", None, f"{op}\n{canon}", var)
+                    label = op if op != "ONE OF" else canon
+                    self.g.nodes[nid] = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
                     self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
                     node = self.g.nodes[nid]
                     items = [fb[pred][0]] if op == "NOT" else self.list_items(fb[pred][0])
@@ -519,10 +536,15 @@ class _Builder:
                 if op == "ONE OF":
                     continue
                 target = self.class_node(item)
-                pat = (f"{var} owl:complementOf {target.var} .",) if op == "NOT" else (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
+                if op == "NOT":
+                    pat = (f"{var} owl:complementOf {target.var} .",)
+                else:
+                    pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
                 self.edge(node, target, "", "operand", op, pat)
 
-    def edge(self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]) -> None:
+    def edge(
+        self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]
+    ) -> None:
         eid = "e:" + _hash(source.id, label, target.id, kind, *pattern)
         if eid in self.edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
@@ -560,7 +582,8 @@ class _Builder:
         for node in list(g.nodes.values()):
             if node.kind == "class" and node.id not in g.parents:
                 self.edge(node, g.nodes[THING], "subClassOf", "implicit", None, (
-                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
+                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . "
+                    f"FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
                 ))
                 g.parents[node.id].append(THING)
                 g.children[THING].append(node.id)
@@ -653,19 +676,22 @@ class _Builder:
             label = self.label(s)
             inds.append(Node(s, label, "individual", "individual", s, self.title(s, label), _iri(s)))
             for c in classes:
-                ind_edges.append(Edge("e:" + _hash(s, "type", c), s, c, "type", "type", None, (f"{_iri(s)} rdf:type {_iri(c)} .",)))
+                pattern = (f"{_iri(s)} rdf:type {_iri(c)} .",)
+                ind_edges.append(Edge("e:" + _hash(s, "type", c), s, c, "type", "type", None, pattern))
         props, prop_edges = [], []
         seen = set()
         for s, types in self.types.items():
             kinds = [PROPERTY_TYPES[t] for t in types if t in PROPERTY_TYPES]
             if kinds and s not in g.nodes:
                 label = self.label(s)
-                props.append(Node("p:" + s, label, "property", "property", s, self.title(s, label) + f"\n({kinds[0]})", _iri(s)))
+                title = self.title(s, label) + f"\n({kinds[0]})"
+                props.append(Node("p:" + s, label, "property", "property", s, title, _iri(s)))
                 seen.add(s)
         for s, o in self.subprops:
             if s in seen and o in seen:
-                prop_edges.append(Edge("e:" + _hash(s, "subPropertyOf", o), "p:" + s, "p:" + o, "subPropertyOf", "subPropertyOf", None,
-                                       (f"{_iri(s)} rdfs:subPropertyOf {_iri(o)} .",)))
+                pattern = (f"{_iri(s)} rdfs:subPropertyOf {_iri(o)} .",)
+                eid = "e:" + _hash(s, "subPropertyOf", o)
+                prop_edges.append(Edge(eid, "p:" + s, "p:" + o, "subPropertyOf", "subPropertyOf", None, pattern))
         g.extra = {"individuals": (inds, ind_edges), "properties": (props, prop_edges)}
         g.stats["individuals"] = len(inds)
         g.stats["properties"] = len(props)

@@ -227,7 +227,9 @@ def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
             rows = ({n: _term(t) for n, t in zip(names, s, strict=True) if t is not None} for s in result)
         else:
             names = list(_TRIPLE_VARS)
-            rows = ({n: _term(t) for n, t in zip(names, (t.subject, t.predicate, t.object), strict=True)} for t in result)
+            rows = (
+                {n: _term(t) for n, t in zip(names, (t.subject, t.predicate, t.object), strict=True)} for t in result
+            )
         bindings = list(islice(rows, max_rows))
         truncated = next(rows, None) is not None
     except SyntaxError as exc:
@@ -290,7 +292,9 @@ class SparqlRunner:
             memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s,
         )
 
-    def run(self, path: str | os.PathLike, query: str, *, timeout_s: float = 10.0, max_rows: int = 10_000) -> dict[str, Any]:
+    def run(
+        self, path: str | os.PathLike, query: str, *, timeout_s: float = 10.0, max_rows: int = 10_000
+    ) -> dict[str, Any]:
         """The results of a read-only query on an N-Triples file, as SPARQL 1.1 JSON."""
         if not timeout_s > 0 or max_rows < 0:
             raise ValueError("timeout_s must be positive and max_rows not negative.")
@@ -298,7 +302,9 @@ class SparqlRunner:
         try:
             stat = os.stat(path)
         except FileNotFoundError as exc:
-            raise OntologyNotFoundError("The ontology's N-Triples file is gone; it may just have been deleted.") from exc
+            raise OntologyNotFoundError(
+                "The ontology's N-Triples file is gone; it may just have been deleted."
+            ) from exc
         name = str(path)
         key = (name, stat.st_mtime_ns, stat.st_size)
         try:

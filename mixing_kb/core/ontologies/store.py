@@ -275,7 +275,9 @@ def _stats(triples: Iterable[ox.Triple]) -> dict[str, int]:
     count = 0
     for t in triples:
         count += 1
-        if t.predicate != _RDF_TYPE or not isinstance(t.subject, ox.NamedNode) or not isinstance(t.object, ox.NamedNode):
+        if t.predicate != _RDF_TYPE:
+            continue
+        if not isinstance(t.subject, ox.NamedNode) or not isinstance(t.object, ox.NamedNode):
             continue
         kind_of = t.object.value
         for kind, types in _KINDS.items():
