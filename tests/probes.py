@@ -1,4 +1,7 @@
-"""What tests wait on and watch instead of the clock: conditions polled to a hang guard, parser calls, a process's CPU time."""
+"""What tests wait on and watch instead of the clock.
+
+Conditions polled to a hang guard, parser calls, a process's CPU time.
+"""
 
 from __future__ import annotations
 

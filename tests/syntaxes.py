@@ -10,15 +10,17 @@ PREFIXES = {"owl": "http://www.w3.org/2002/07/owl#", "rdfs": "http://www.w3.org/
 
 
 def in_every_syntax(data: bytes, triples: list) -> dict[str, bytes]:
-    """The RDF/XML file data (whose triples are given) as rdfxml, turtle, ntriples, n3, jsonld, trig, owlxml, ofn, omn."""
+    """The RDF/XML file data (its triples given) as rdfxml, turtle, ntriples, n3, jsonld, trig, owlxml, ofn, omn."""
     out = {
         "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
         "turtle": ox.serialize(triples, format=ox.RdfFormat.TURTLE, prefixes=PREFIXES),
         "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
         "n3": ox.serialize(triples, format=ox.RdfFormat.N3, prefixes=PREFIXES),
         "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
-        "trig": ox.serialize([ox.Quad(t.subject, t.predicate, t.object, ox.NamedNode("http://x.org/g")) for t in triples],
-                             format=ox.RdfFormat.TRIG, prefixes=PREFIXES),
+        "trig": ox.serialize(
+            [ox.Quad(t.subject, t.predicate, t.object, ox.NamedNode("http://x.org/g")) for t in triples],
+            format=ox.RdfFormat.TRIG, prefixes=PREFIXES,
+        ),
     }
     ontology = pyhornedowl.open_ontology_from_string(data.decode(), "rdf")
     for fmt, name in (("owlxml", "owx"), ("ofn", "ofn"), ("omn", "omn")):

@@ -27,13 +27,17 @@ CLASSES = "PREFIX owl: <http://www.w3.org/2002/07/owl#> SELECT ?c WHERE { ?c a o
 def ontology(name: str, classes: int = 5) -> bytes:
     """A small Turtle ontology of its own namespace: a chain of classes, one restriction, labels with the name."""
     ns = f"http://x.org/{name}#"
-    lines = [f"@prefix owl: <{OWL}> .", "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .", f"@prefix : <{ns}> .",
-             f"<http://x.org/{name}> a owl:Ontology .", ":p a owl:ObjectProperty ."]
+    lines = [
+        f"@prefix owl: <{OWL}> .", "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .", f"@prefix : <{ns}> .",
+        f"<http://x.org/{name}> a owl:Ontology .", ":p a owl:ObjectProperty .",
+    ]
     for i in range(classes):
         lines.append(f':C{i} a owl:Class ; rdfs:label "{name} class {i}"@en .')
         if i:
             lines.append(f":C{i} rdfs:subClassOf :C{i - 1} .")
-    lines.append(f":C{classes - 1} rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :C0 ] .")
+    lines.append(
+        f":C{classes - 1} rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :C0 ] ."
+    )
     return "\n".join(lines).encode()
 
 
@@ -42,7 +46,9 @@ def make_app(instance, **config):
 
 
 def upload(client, data: bytes, name: str = "o.ttl") -> dict:
-    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), name)}, content_type="multipart/form-data")
+    response = client.post(
+        "/api/ontologies", data={"file": (io.BytesIO(data), name)}, content_type="multipart/form-data"
+    )
     assert response.status_code == 201, response.get_json()
     return response.get_json()
 
@@ -88,7 +94,8 @@ def test_an_upload_its_graph_and_its_answers_survive_a_restart(tmp_path, closing
     restarted.set_cookie("session", client.get_cookie("session").value)
     assert listed(restarted) == ["mixing", oid]
     assert restarted.get(f"/api/ontologies/{oid}").get_json() == before["record"] == made
-    assert restarted.get(f"/api/ontologies/{oid}/graph?views=classes,individuals,properties").get_data() == before["graph"]
+    graph = restarted.get(f"/api/ontologies/{oid}/graph?views=classes,individuals,properties")
+    assert graph.get_data() == before["graph"]
     assert restarted.get(f"/api/ontologies/{oid}/search?q=kept class 3").get_json() == before["search"]
     assert sparql(restarted, oid).get_json() == before["classes"]
 
@@ -137,9 +144,10 @@ def test_half_written_uploads_are_never_listed_or_read_back(tmp_path, closing):
     assert listed(restarted) == ["mixing", good]
     assert [r.id for r in again.extensions["ontology_store"].list()] == ["mixing", good]
     for name in fakes.values():
+        triples = [{"subject": "a", "predicate": "b", "object": "c"}]
         for response in (restarted.get(f"/api/ontologies/{name}"), restarted.get(f"/api/ontologies/{name}/graph"),
                          restarted.get(f"/api/ontologies/{name}/search?q=good"), sparql(restarted, name),
-                         restarted.post(f"/api/ontologies/{name}/query", json={"triples": [{"subject": "a", "predicate": "b", "object": "c"}]})):
+                         restarted.post(f"/api/ontologies/{name}/query", json={"triples": triples})):
             assert response.status_code == 404, (name, response.request.path, response.get_json())
             assert response.get_json()["error"]["code"] in ("ontology_not_found", "not_found")
     assert len(sparql(restarted, good).get_json()["results"]["bindings"]) == 5
@@ -183,7 +191,8 @@ def test_clients_uploading_and_querying_at_once_never_see_each_others_data(tmp_p
 def test_many_requests_to_one_ontology_at_once_give_identical_answers(tmp_path, closing):
     app = make_app(tmp_path / "instance")
     closing(app)
-    oid = upload(app.test_client(), ontology("shared", 30), "shared.ttl")["id"]  # its graph is built by the first request
+    # its graph is built by the first request
+    oid = upload(app.test_client(), ontology("shared", 30), "shared.ttl")["id"]
     ns = "http://x.org/shared#"
     triple = {"subject": f"{ns}C3", "predicate": "subClassOf", "object": f"{ns}C2"}
     infer = {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"}
@@ -214,9 +223,12 @@ def test_many_requests_to_one_ontology_at_once_give_identical_answers(tmp_path, 
     with ThreadPoolExecutor(16) as pool:
         everyone = list(pool.map(one_thread, range(16)))
     first = everyone[0]
-    assert all(status == 200 for status, _ in first), [(r[1], s) for r, (s, _) in zip(requests, first, strict=True) if s != 200]
+    urls = [r[1] for r in requests]
+    assert all(status == 200 for status, _ in first), [
+        (url, s) for url, (s, _) in zip(urls, first, strict=True) if s != 200
+    ]
     for answers in everyone[1:]:
-        for (url, (status, body)), (_, expected) in zip(zip((r[1] for r in requests), answers, strict=True), first, strict=True):
+        for url, (status, body), (_, expected) in zip(urls, answers, first, strict=True):
             assert status == 200 and body == expected, url
 
 
@@ -296,7 +308,10 @@ def test_a_process_killed_mid_upload_leaves_only_whole_uploads(tmp_path, closing
         if kill_when == "the next upload started":
             child.wait_for(lambda child=child: child.lines[-1] == ["posting"], "started its next upload")
         else:
-            wait_until(lambda earlier=earlier: set(root.glob(".tmp-*")) - earlier, "a new write folder in the store", every_s=0.0005)
+            wait_until(
+                lambda earlier=earlier: set(root.glob(".tmp-*")) - earlier, "a new write folder in the store",
+                every_s=0.0005,
+            )
         finished = child.kill()
         assert len(finished) >= 2, child.lines
         done += finished

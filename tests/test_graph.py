@@ -19,7 +19,10 @@ from mixing_kb.core.ontologies.search import ClassIndex
 from mixing_kb.core.ontologies.synthetic import generate
 
 FUNCTIONAL = {"SOMA-HOME.owl", "DUL.owl", "general_import.owl"}
-REAL_FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]
+REAL_FILES = [
+    "food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl",
+    "reference/mixing-original.owl",
+]
 
 
 def parse(path: Path) -> list[ox.Triple]:
@@ -105,7 +108,11 @@ def test_mixing_compound_motion_is_compact():
     assert ("", "motion") in out
     inner_edge = next(e for e in graph.edges if e.source == top.id and e.label == "hasMotion some")
     inner = {(e.label, graph.nodes[e.target].label) for e in graph.edges if e.source == inner_edge.target}
-    assert inner == {("", "whirlstorm motion"), ("followedBy some", "horizontal elliptical motion"), ("followedBy exactly 1", "motion")}
+    assert inner == {
+        ("", "whirlstorm motion"),
+        ("followedBy some", "horizontal elliptical motion"),
+        ("followedBy exactly 1", "motion"),
+    }
 
 
 def test_mixing_value_restrictions_and_groups():
@@ -147,12 +154,14 @@ def test_every_restriction_kind_becomes_a_labelled_edge():
         [ a owl:Restriction ; owl:onProperty :p ; owl:hasValue :i ] ,
         [ a owl:Restriction ; owl:onProperty :d ; owl:hasValue "3"^^xsd:integer ] ,
         [ a owl:Restriction ; owl:onProperty :p ; owl:minCardinality "1"^^xsd:nonNegativeInteger ] ,
-        [ a owl:Restriction ; owl:onProperty :p ; owl:maxQualifiedCardinality "2"^^xsd:nonNegativeInteger ; owl:onClass :B ] ,
+        [ a owl:Restriction ; owl:onProperty :p ; owl:maxQualifiedCardinality "2"^^xsd:nonNegativeInteger ;
+          owl:onClass :B ] ,
         [ a owl:Restriction ; owl:onProperty :p ; owl:hasSelf true ] ,
         [ a owl:Restriction ; owl:onProperty :d ; owl:someValuesFrom xsd:decimal ] ,
         [ a owl:Class ; owl:unionOf ( :B [ a owl:Class ; owl:complementOf :B ] ) ] ,
         [ a owl:Class ; owl:oneOf ( :i ) ] ,
-        [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :B ] ] .
+        [ a owl:Restriction ; owl:onProperty :p ;
+          owl:someValuesFrom [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :B ] ] .
     """
     triples = list(ox.parse(ttl, format=ox.RdfFormat.TURTLE))
     graph = build_graph(triples)
@@ -165,13 +174,15 @@ def test_every_restriction_kind_becomes_a_labelled_edge():
 
 def test_unnamed_classes_hang_under_thing_and_cycles_are_survived():
     ttl = """
-    @prefix owl: <http://www.w3.org/2002/07/owl#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> . @prefix : <http://x.org/o#> .
+    @prefix owl: <http://www.w3.org/2002/07/owl#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+    @prefix : <http://x.org/o#> .
     :A a owl:Class ; rdfs:subClassOf :B . :B a owl:Class ; rdfs:subClassOf :A . :C a owl:Class .
     """
     graph = build_graph(list(ox.parse(ttl, format=ox.RdfFormat.TURTLE)))
     to_thing = {e.source for e in graph.edges if e.target == THING}
     assert "http://x.org/o#C" in to_thing
-    assert {("http://x.org/o#A", "http://x.org/o#B"), ("http://x.org/o#B", "http://x.org/o#A")} <= {(e.source, e.target) for e in graph.edges}
+    cycle = {("http://x.org/o#A", "http://x.org/o#B"), ("http://x.org/o#B", "http://x.org/o#A")}
+    assert cycle <= {(e.source, e.target) for e in graph.edges}
 
 
 def test_individuals_and_properties_are_optional_views():
@@ -237,8 +248,14 @@ NAMES = [f"http://x.org/g#C{i}" for i in range(8)]
 PROPS = [f"http://x.org/g#p{i}" for i in range(3)]
 LITERALS = st.one_of(
     st.builds(lambda v: ox.Literal(v), st.text(max_size=8)),
-    st.builds(lambda v, lang: ox.Literal(v, language=lang), st.text(min_size=1, max_size=5), st.sampled_from(["en", "de", "zh-Hans", "x-odd"])),
-    st.builds(lambda v: ox.Literal(str(v), datatype=ox.NamedNode("http://www.w3.org/2001/XMLSchema#decimal")), st.decimals(allow_nan=False, allow_infinity=False, places=2)),
+    st.builds(
+        lambda v, lang: ox.Literal(v, language=lang),
+        st.text(min_size=1, max_size=5), st.sampled_from(["en", "de", "zh-Hans", "x-odd"]),
+    ),
+    st.builds(
+        lambda v: ox.Literal(str(v), datatype=ox.NamedNode("http://www.w3.org/2001/XMLSchema#decimal")),
+        st.decimals(allow_nan=False, allow_infinity=False, places=2),
+    ),
 )
 
 
@@ -253,7 +270,10 @@ def _expr():
             st.tuples(st.just("min"), st.sampled_from(PROPS), st.integers(0, 5), inner),
             st.tuples(st.sampled_from(["and", "or"]), st.lists(inner, min_size=1, max_size=4)),
             st.tuples(st.just("not"), inner),
-            st.tuples(st.just("oneof"), st.lists(st.sampled_from(["http://x.org/g#i1", "http://x.org/g#i2"]), min_size=1, max_size=3)),
+            st.tuples(
+                st.just("oneof"),
+                st.lists(st.sampled_from(["http://x.org/g#i1", "http://x.org/g#i2"]), min_size=1, max_size=3),
+            ),
         ),
         max_leaves=12,
     )

@@ -8,12 +8,17 @@ import pytest
 
 from conftest import data_path
 
-FILES = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl", "reference/mixing-original.owl"]
+FILES = [
+    "food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl",
+    "reference/mixing-original.owl",
+]
 
 
 def _upload(client, name: str) -> str:
     path = data_path("ontologies", *name.split("/"))
-    response = client.post("/api/ontologies", data={"file": (io.BytesIO(path.read_bytes()), path.name)}, content_type="multipart/form-data")
+    response = client.post(
+        "/api/ontologies", data={"file": (io.BytesIO(path.read_bytes()), path.name)}, content_type="multipart/form-data"
+    )
     assert response.status_code == 201, response.get_json()
     return response.get_json()["id"]
 
@@ -64,7 +69,11 @@ def test_query_builder_views_ask_true_through_the_sparql_endpoint(client, valida
     graph = _graph(client, oid)
     kinds = {n["id"]: n["kind"] for n in graph["nodes"]}
     # Every expression edge from a class, and a slice of the hierarchy: each view's query must be true.
-    picked = [e for e in graph["edges"] if kinds[e["from"]] == "class" and e["kind"] in ("restriction", "equivalentClass", "subClassOf") and kinds[e["to"]] != "class"][:25]
+    picked = [
+        e for e in graph["edges"]
+        if kinds[e["from"]] == "class" and e["kind"] in ("restriction", "equivalentClass", "subClassOf")
+        and kinds[e["to"]] != "class"
+    ][:25]
     picked += [e for e in graph["edges"] if e["kind"] == "subClassOf" and kinds[e["to"]] == "class"][:10]
     assert picked
     for edge in picked:
@@ -72,10 +81,13 @@ def test_query_builder_views_ask_true_through_the_sparql_endpoint(client, valida
         validate(preds, "Predicates")
         predicate = edge["label"]
         assert predicate in {p["predicate"] for p in preds["predicates"]}
-        objects = client.get(f"/api/ontologies/{oid}/query/objects", query_string={"subject": edge["from"], "predicate": predicate}).get_json()
+        objects = client.get(
+            f"/api/ontologies/{oid}/query/objects", query_string={"subject": edge["from"], "predicate": predicate}
+        ).get_json()
         validate(objects, "Objects")
         assert edge["to"] in {o["id"] for o in objects["objects"]}
-        views = client.post(f"/api/ontologies/{oid}/query", json={"triples": [{"subject": edge["from"], "predicate": predicate, "object": edge["to"]}]}).get_json()
+        triple = {"subject": edge["from"], "predicate": predicate, "object": edge["to"]}
+        views = client.post(f"/api/ontologies/{oid}/query", json={"triples": [triple]}).get_json()
         validate(views, "QueryViews")
         for view in views["views"]:
             answer = client.post(f"/api/ontologies/{oid}/sparql", json={"query": view["sparql"]}).get_json()
@@ -85,9 +97,13 @@ def test_query_builder_views_ask_true_through_the_sparql_endpoint(client, valida
 def test_chained_triples_give_one_hierarchy_view_and_one_per_expression(client):
     mix = "http://www.ease-crc.org/ont/mixing#"
     wh = mix + "WhirlstormThenHorizontal"
-    objects = client.get("/api/ontologies/mixing/query/objects", query_string={"subject": wh, "predicate": "equivalentClass"}).get_json()["objects"]
+    objects = client.get(
+        "/api/ontologies/mixing/query/objects", query_string={"subject": wh, "predicate": "equivalentClass"}
+    ).get_json()["objects"]
     (expr,) = objects
-    inner = client.get("/api/ontologies/mixing/query/objects", query_string={"subject": expr["id"], "predicate": "hasMotion some"}).get_json()["objects"]
+    inner = client.get(
+        "/api/ontologies/mixing/query/objects", query_string={"subject": expr["id"], "predicate": "hasMotion some"}
+    ).get_json()["objects"]
     triples = [
         {"subject": wh, "predicate": "subClassOf", "object": mix + "CompoundMotion"},
         {"subject": mix + "CompoundMotion", "predicate": "subClassOf", "object": mix + "Motion"},
@@ -98,13 +114,16 @@ def test_chained_triples_give_one_hierarchy_view_and_one_per_expression(client):
     assert [v["kind"] for v in views] == ["hierarchy", "expression"]
     assert len(views[0]["edges"]) == 2
     for view in views:
-        assert client.post("/api/ontologies/mixing/sparql", json={"query": view["sparql"]}).get_json()["boolean"] is True
+        answer = client.post("/api/ontologies/mixing/sparql", json={"query": view["sparql"]}).get_json()
+        assert answer["boolean"] is True
 
 
 def test_subjects_are_classes_with_edges(client, validate):
     body = client.get("/api/ontologies/mixing/query/subjects", query_string={"q": "whirl"}).get_json()
     validate(body, "Subjects")
-    assert {s["label"] for s in body["subjects"]} == {"whirlstorm motion", "whirlstorm then horizontal", "whirlstorm then circular diving to inner"}
+    assert {s["label"] for s in body["subjects"]} == {
+        "whirlstorm motion", "whirlstorm then horizontal", "whirlstorm then circular diving to inner",
+    }
 
 
 def test_optional_views_add_individuals_and_properties(client):
@@ -125,7 +144,8 @@ def test_optional_views_add_individuals_and_properties(client):
         ("/api/ontologies/mixing/search?q=milk&limit=ten", 400),
         ("/api/ontologies/mixing/query/predicates", 400),
         ("/api/ontologies/mixing/query/predicates?subject=http://nowhere", 400),
-        ("/api/ontologies/mixing/query/objects?subject=http://www.ease-crc.org/ont/mixing%23Motion&predicate=nothing", 400),
+        ("/api/ontologies/mixing/query/objects?subject=http://www.ease-crc.org/ont/mixing%23Motion"
+         "&predicate=nothing", 400),
     ],
 )
 def test_bad_graph_requests_are_clear_4xx(client, validate, url, code):

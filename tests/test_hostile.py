@@ -153,7 +153,9 @@ def _maxrss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def refused(client, data: bytes, name: str, status: int, code: str, *, python_mb: float = 32, rss_mb: float = 256) -> dict:
+def refused(
+    client, data: bytes, name: str, status: int, code: str, *, python_mb: float = 32, rss_mb: float = 256
+) -> dict:
     """Upload, assert a 4xx with a clear message in bounded memory, then that the app still answers."""
     rss = _maxrss_mb()
     tracemalloc.start()
@@ -194,16 +196,20 @@ def _laughs(levels: int = 10, fan: int = 10) -> str:
 BOMBS = {
     "billion laughs": (rdf_value("&l9;", _laughs()), "entity_expansion"),
     "billion laughs in OWL/XML": (
-        (f'<?xml version="1.0"?>{_laughs().replace("rdf:RDF", "Ontology")}<Ontology xmlns="http://www.w3.org/2002/07/owl#" '
-         'ontologyIRI="http://x.org/o"><Declaration><Class IRI="http://x.org/&l9;"/></Declaration></Ontology>').encode(),
+        (f'<?xml version="1.0"?>{_laughs().replace("rdf:RDF", "Ontology")}'
+         '<Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o"><Declaration><Class IRI="http://x.org/&l9;"/></Declaration></Ontology>').encode(),
         "entity_expansion",
     ),
-    "quadratic blowup": (rdf_value("&big;" * 2000, f'<!DOCTYPE rdf:RDF [<!ENTITY big "{"x" * 30000}">]>'), "entity_expansion"),
+    "quadratic blowup": (
+        rdf_value("&big;" * 2000, f'<!DOCTYPE rdf:RDF [<!ENTITY big "{"x" * 30000}">]>'), "entity_expansion",
+    ),
     "wide fan-out": (rdf_value("&l3;", _laughs(levels=4, fan=400)), "entity_expansion"),
     "deep chain": (rdf_value("&e0;", "<!DOCTYPE rdf:RDF [" + "".join(f'<!ENTITY e{i} "&e{i + 1};">' for i in range(40))
                              + '<!ENTITY e40 "end">]>'), "entity_expansion"),
     "cycle": (rdf_value("&a;", '<!DOCTYPE rdf:RDF [<!ENTITY a "1&b;"><!ENTITY b "2&a;">]>'), "entity_expansion"),
-    "parameter entities": (rdf_value("x", '<!DOCTYPE rdf:RDF [<!ENTITY % p "<!ENTITY q \'&#37;p;\'>"> %p;]>'), "parameter_entity"),
+    "parameter entities": (
+        rdf_value("x", '<!DOCTYPE rdf:RDF [<!ENTITY % p "<!ENTITY q \'&#37;p;\'>"> %p;]>'), "parameter_entity",
+    ),
 }
 
 
@@ -252,7 +258,10 @@ def test_external_entities_and_dtds_are_refused_and_neither_read_nor_fetched(hos
 
 def _imports(target: str) -> dict[str, bytes]:
     owl = "http://www.w3.org/2002/07/owl#"
-    turtle = f"@prefix owl: <{owl}> .\n<http://x.org/o> a owl:Ontology ; owl:imports <{target}> .\n<http://x.org/o#A> a owl:Class .\n"
+    turtle = (
+        f"@prefix owl: <{owl}> .\n<http://x.org/o> a owl:Ontology ; owl:imports <{target}> .\n"
+        "<http://x.org/o#A> a owl:Class .\n"
+    )
     triples = load_bytes(turtle.encode()).triples
     return {
         "rdfxml": ox.serialize(triples, format=ox.RdfFormat.RDF_XML),
@@ -260,7 +269,8 @@ def _imports(target: str) -> dict[str, bytes]:
         "ntriples": ox.serialize(triples, format=ox.RdfFormat.N_TRIPLES),
         "n3": ox.serialize(triples, format=ox.RdfFormat.N3, prefixes={"owl": owl}),
         "jsonld": ox.serialize(triples, format=ox.RdfFormat.JSON_LD),
-        "trig": f"@prefix owl: <{owl}> .\n<http://x.org/g> {{ <http://x.org/o> a owl:Ontology ; owl:imports <{target}> . }}\n".encode(),
+        "trig": (f"@prefix owl: <{owl}> .\n"
+                 f"<http://x.org/g> {{ <http://x.org/o> a owl:Ontology ; owl:imports <{target}> . }}\n").encode(),
         "owlxml": (f'<?xml version="1.0"?><Ontology xmlns="{owl}" ontologyIRI="http://x.org/o"><Import>{target}</Import>'
                    '<Declaration><Class IRI="http://x.org/o#A"/></Declaration></Ontology>').encode(),
         "ofn": f"Prefix(:=<http://x.org/o#>)\nOntology(<http://x.org/o>\nImport(<{target}>)\nDeclaration(Class(:A))\n)\n".encode(),
@@ -289,8 +299,11 @@ def test_imports_of_local_and_private_addresses_are_listed_and_never_fetched(hos
                 assert made["format"] == fmt and made["imports"] == [target]
                 oid = made["id"]
                 # nothing that reads the ontology afterwards follows the import either
-                for url in (f"/api/ontologies/{oid}/graph?views=classes,individuals,properties", f"/api/ontologies/{oid}/search?q=A",
-                            f"/api/ontologies/{oid}/query/subjects"):
+                for url in (
+                    f"/api/ontologies/{oid}/graph?views=classes,individuals,properties",
+                    f"/api/ontologies/{oid}/search?q=A",
+                    f"/api/ontologies/{oid}/query/subjects",
+                ):
                     answer = hostile.get(url)
                     assert answer.status_code == 200
                     bodies.append(answer.get_data(as_text=True))
@@ -309,7 +322,8 @@ def test_remote_contexts_stylesheets_and_bases_are_never_fetched(hostile, server
     ]
     accepted = [
         (f'<?xml version="1.0"?><?xml-stylesheet type="text/xsl" href="{server.url}/x.xsl"?>{RDF_ROOT}'
-         + f'<rdf:Description rdf:about="{server.url}/s"><rdf:value>1</rdf:value></rdf:Description></rdf:RDF>', "rdfxml"),
+         + f'<rdf:Description rdf:about="{server.url}/s"><rdf:value>1</rdf:value></rdf:Description></rdf:RDF>',
+         "rdfxml"),
         (RDF_ROOT[:-1] + f' xml:base="{secret.as_uri()}"><rdf:Description rdf:about="#s">'
          '<rdf:value>1</rdf:value></rdf:Description></rdf:RDF>', "rdfxml"),
         (f'@base <{server.url}/> .\n<s> <p> <{secret.as_uri()}> .\n', "turtle"),
@@ -343,9 +357,10 @@ def _nested(depth: int) -> dict[str, bytes]:
         "turtle": (f"@prefix owl: <{owl}> .\n<http://x.org/A> a owl:Class ; <{rdfs}subClassOf> "
                    + "[ a owl:Restriction ; owl:onProperty <http://x.org/p> ; owl:someValuesFrom " * depth
                    + "<http://x.org/A>" + " ]" * depth + " .\n").encode(),
-        "ofn": ("Prefix(:=<http://x.org/>)\nOntology(<http://x.org/o>\nSubClassOf(:A " + "ObjectSomeValuesFrom(:p " * depth
-                + ":A" + ")" * depth + ")\n)\n").encode(),
-        "jsonld": ('{"@id": "http://x.org/A", "http://x.org/p": ' + '{"http://x.org/p": ' * depth + "1" + "}" * depth + "}").encode(),
+        "ofn": ("Prefix(:=<http://x.org/>)\nOntology(<http://x.org/o>\nSubClassOf(:A "
+                + "ObjectSomeValuesFrom(:p " * depth + ":A" + ")" * depth + ")\n)\n").encode(),
+        "jsonld": ('{"@id": "http://x.org/A", "http://x.org/p": '
+                   + '{"http://x.org/p": ' * depth + "1" + "}" * depth + "}").encode(),
     }
 
 
@@ -356,7 +371,9 @@ def test_nesting_past_the_limit_is_refused_in_every_syntax_and_within_it_is_serv
     response = upload(hostile, _nested(MAX_NESTING // 2 - 2)[fmt], f"deep.{EXTENSION[fmt]}")
     assert response.status_code == 201, response.get_json()
     oid = response.get_json()["id"]
-    for url in (f"/api/ontologies/{oid}/graph", f"/api/ontologies/{oid}/search?q=A", f"/api/ontologies/{oid}/query/subjects"):
+    for url in (
+        f"/api/ontologies/{oid}/graph", f"/api/ontologies/{oid}/search?q=A", f"/api/ontologies/{oid}/query/subjects"
+    ):
         assert hostile.get(url).status_code == 200, url
 
 
@@ -426,9 +443,10 @@ def test_a_truncated_file_of_every_syntax_is_422_wherever_it_is_cut(hostile, eve
     assert hostile.get("/api/ontologies").get_json()["ontologies"][1:] == []
 
 
-@pytest.mark.parametrize("fmt, name", [("turtle", "ontology.owl"), ("rdfxml", "ontology.ttl"), ("ofn", "ontology.jsonld"),
-                                       ("jsonld", "ontology.obo"), ("obo", "ontology.owl"), ("omn", "ontology.png"),
-                                       ("ntriples", "ontology.exe"), ("owlxml", "ontology")])
+@pytest.mark.parametrize("fmt, name", [
+    ("turtle", "ontology.owl"), ("rdfxml", "ontology.ttl"), ("ofn", "ontology.jsonld"), ("jsonld", "ontology.obo"),
+    ("obo", "ontology.owl"), ("omn", "ontology.png"), ("ntriples", "ontology.exe"), ("owlxml", "ontology"),
+])
 def test_content_wins_over_a_wrong_extension(hostile, every_syntax, fmt, name):
     response = upload(hostile, every_syntax[fmt], name)
     assert response.status_code == 201, response.get_json()
@@ -437,7 +455,8 @@ def test_content_wins_over_a_wrong_extension(hostile, every_syntax, fmt, name):
 
 @pytest.mark.parametrize("data, name, status, code", [
     (b"Dear reader, this is a letter and not an ontology.\n", "letter.txt", 415, "unsupported_format"),
-    (b"Dear reader, this is a letter and not an ontology.\n", "letter.owl", 422, "parse_error"),  # .owl: read as RDF/XML
+    # .owl: read as RDF/XML
+    (b"Dear reader, this is a letter and not an ontology.\n", "letter.owl", 422, "parse_error"),
     (b"<!DOCTYPE html><html><body>Not found</body></html>", "ontology.ttl", 415, "unsupported_format"),
     (b'{"title": "not linked data", "items": [1, 2, 3]}', "ontology.jsonld", 422, "parse_error"),
     (b"<?xml version='1.0'?><note><to>you</to></note>", "ontology.rdf", 415, "unsupported_format"),
@@ -523,8 +542,9 @@ def test_form_fields_beside_the_file_are_bounded_with_their_own_message(hostile)
     turtle = b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n<http://x.org/A> a owl:Class .\n"
     big = hostile.post("/api/ontologies", data={"note": "x" * 1_000_000, "file": (io.BytesIO(turtle), "a.ttl")})
     parts = b"".join(b'--B\r\nContent-Disposition: form-data; name="f%d"\r\n\r\nx\r\n' % i for i in range(3000))
-    many = hostile.post("/api/ontologies", data=parts + b'--B\r\nContent-Disposition: form-data; name="file"; filename="a.ttl"'
-                        b"\r\n\r\n" + turtle + b"\r\n--B--\r\n", content_type="multipart/form-data; boundary=B")
+    file_part = b'--B\r\nContent-Disposition: form-data; name="file"; filename="a.ttl"\r\n\r\n' + turtle
+    file_part += b"\r\n--B--\r\n"
+    many = hostile.post("/api/ontologies", data=parts + file_part, content_type="multipart/form-data; boundary=B")
     for response in (big, many):
         assert response.status_code == 413
         error = response.get_json()["error"]
@@ -534,7 +554,8 @@ def test_form_fields_beside_the_file_are_bounded_with_their_own_message(hostile)
 
 @pytest.mark.parametrize("body, content_type", [
     (b"@prefix : <http://x.org/> .", "text/turtle"),
-    (b"--B\r\nContent-Disposition: form-data; name=\"file\"; filename=\"a.ttl\"\r\n\r\n@prefix", "multipart/form-data; boundary=B"),
+    (b"--B\r\nContent-Disposition: form-data; name=\"file\"; filename=\"a.ttl\"\r\n\r\n@prefix",
+     "multipart/form-data; boundary=B"),
     (b"no boundary at all", "multipart/form-data"),
     (b"", "multipart/form-data; boundary=B"),
 ])
@@ -551,7 +572,10 @@ JSON_ENDPOINTS = ["/api/infer", "/api/ontologies/mixing/sparql", "/api/ontologie
 
 
 def _documented(openapi, url: str, status: int) -> bool:
-    path = {"/api/ontologies/mixing/sparql": "/api/ontologies/{id}/sparql", "/api/ontologies/mixing/query": "/api/ontologies/{id}/query"}
+    path = {
+        "/api/ontologies/mixing/sparql": "/api/ontologies/{id}/sparql",
+        "/api/ontologies/mixing/query": "/api/ontologies/{id}/query",
+    }
     return str(status) in openapi["paths"][path.get(url, url)]["post"]["responses"]
 
 
@@ -625,8 +649,10 @@ RUNAWAY = {
 
 @pytest.fixture(scope="module")
 def sparql_app(tmp_path_factory):
-    app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path_factory.mktemp("sq")),
-                      "SPARQL_TIMEOUT_S": 1.0})
+    app = create_app({
+        "TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path_factory.mktemp("sq")),
+        "SPARQL_TIMEOUT_S": 1.0,
+    })
     yield app
     app.extensions["sparql_runner"].close()
 
@@ -692,7 +718,8 @@ def test_a_runaway_query_holds_up_only_its_own_worker(tmp_path):
     "SELECT * WHERE {{ BIND(<{url}/sparql> AS ?e) SERVICE ?e {{ ?s ?p ?o }} }}",
 ])
 def test_updates_and_service_are_refused_and_reach_no_server(sparql_app, server, query):
-    response = sparql_app.test_client().post("/api/ontologies/mixing/sparql", json={"query": query.format(url=server.url)})
+    client = sparql_app.test_client()
+    response = client.post("/api/ontologies/mixing/sparql", json={"query": query.format(url=server.url)})
     assert response.status_code == 400
     error = response.get_json()["error"]
     assert error["code"] == "query_refused" and error["keyword"] and error["message"].endswith(".")
@@ -706,6 +733,7 @@ def test_updates_and_service_are_refused_and_reach_no_server(sparql_app, server,
     "DESCRIBE <{url}/s>",
 ])
 def test_dataset_clauses_and_iris_fetch_nothing(sparql_app, server, query):
-    response = sparql_app.test_client().post("/api/ontologies/mixing/sparql", json={"query": query.format(url=server.url)})
+    client = sparql_app.test_client()
+    response = client.post("/api/ontologies/mixing/sparql", json={"query": query.format(url=server.url)})
     assert response.status_code == 200, response.get_json()
     assert server.connections == []

@@ -1,4 +1,7 @@
-"""Loading ontologies: every syntax by content, the bundled real ontologies, broken and hostile input refused before it can harm."""
+"""Loading ontologies.
+
+Every syntax by content, the bundled real ontologies, broken and hostile input refused before it can harm.
+"""
 
 from __future__ import annotations
 
@@ -303,7 +306,8 @@ def test_an_external_entity_on_disk_is_refused_and_not_read(tmp_path):
 def test_external_entities_and_dtds_are_refused_and_never_fetched(server):
     cases = [
         ("external_entity", rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x SYSTEM "{server.url}/entity">]>')),
-        ("external_entity", rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x PUBLIC "-//X//EN" "{server.url}/public">]>')),
+        ("external_entity",
+         rdf_value("&x;", f'<!DOCTYPE rdf:RDF [<!ENTITY x PUBLIC "-//X//EN" "{server.url}/public">]>')),
         ("external_dtd", rdf_value("x", f'<!DOCTYPE rdf:RDF SYSTEM "{server.url}/x.dtd">')),
         ("external_dtd", rdf_value("x", f'<!DOCTYPE rdf:RDF PUBLIC "-//X//DTD//EN" "{server.url}/y.dtd">')),
         ("external_dtd", (f'<?xml version="1.0"?><!DOCTYPE Ontology SYSTEM "{server.url}/owl.dtd">'
@@ -322,7 +326,8 @@ def test_imports_are_listed_but_never_fetched(server):
     documents = {
         "rdfxml": (f'{RDF_HEAD[:-1]} xmlns:owl="http://www.w3.org/2002/07/owl#"><owl:Ontology rdf:about="http://x.org/o">'
                    f'<owl:imports rdf:resource="{target}"/></owl:Ontology></rdf:RDF>'),
-        "turtle": f"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n<http://x.org/o> a owl:Ontology ; owl:imports <{target}> .",
+        "turtle": "@prefix owl: <http://www.w3.org/2002/07/owl#> .\n"
+                  f"<http://x.org/o> a owl:Ontology ; owl:imports <{target}> .",
         "jsonld": ('{"@id": "http://x.org/o", "@type": "http://www.w3.org/2002/07/owl#Ontology", '
                    f'"http://www.w3.org/2002/07/owl#imports": {{"@id": "{target}"}}}}'),
         "ofn": f"Prefix(:=<http://x.org/>)\nOntology(<http://x.org/o>\nImport(<{target}>)\nDeclaration(Class(:A))\n)",
@@ -358,7 +363,8 @@ DEEP = {
     "omn": "Prefix: : <http://x.org/>\nOntology: <http://x.org/o>\nObjectProperty: :p\nClass: :A\n SubClassOf: "
            + ":p some " * DEPTH + ":C\n",
     "owlxml": '<?xml version="1.0"?><Ontology xmlns="http://www.w3.org/2002/07/owl#" ontologyIRI="http://x.org/o">'
-              '<SubClassOf><Class IRI="http://x.org/A"/>' + '<ObjectIntersectionOf><Class IRI="http://x.org/B"/>' * DEPTH
+              '<SubClassOf><Class IRI="http://x.org/A"/>'
+              + '<ObjectIntersectionOf><Class IRI="http://x.org/B"/>' * DEPTH
               + '<Class IRI="http://x.org/C"/>' + "</ObjectIntersectionOf>" * DEPTH + "</SubClassOf></Ontology>",
     "jsonld": '{"@id": "http://x.org/s", "http://x.org/p": ' + '{"http://x.org/p": ' * DEPTH + "1" + "}" * DEPTH + "}",
     "rdfxml": RDF_HEAD[:-1] + ' xmlns:e="http://x.org/"><rdf:Description rdf:about="http://x.org/s">'
@@ -406,7 +412,8 @@ SMALL_TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
 @prefix : <http://x.org/o#> .
 <http://x.org/o> a owl:Ontology ; owl:imports <http://x.org/other> .
-:A a owl:Class ; rdfs:label "A class"@en ; rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :B ] .
+:A a owl:Class ; rdfs:label "A class"@en ;
+   rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom :B ] .
 :B a owl:Class ; rdfs:subClassOf [ owl:intersectionOf ( :A [ owl:complementOf :C ] ) ] .
 :C a owl:Class . :p a owl:ObjectProperty . :a a owl:NamedIndividual , :A .
 """
@@ -486,7 +493,8 @@ def test_obo_flat_files_load_by_content(filename):
     loaded = load_bytes(OBO, filename=filename)
     assert loaded.format == "obo"
     subclass = [t for t in loaded.triples if t.predicate.value.endswith("#subClassOf")]
-    assert [(t.subject.value.rsplit("/", 1)[-1], t.object.value.rsplit("/", 1)[-1]) for t in subclass] == [("FOOD_0000002", "FOOD_0000001")]
+    pairs = [(t.subject.value.rsplit("/", 1)[-1], t.object.value.rsplit("/", 1)[-1]) for t in subclass]
+    assert pairs == [("FOOD_0000002", "FOOD_0000001")]
 
 
 def test_broken_obo_is_a_clear_parse_error():
@@ -542,6 +550,11 @@ def test_blank_node_nesting_without_brackets_is_refused_past_the_limit():
 
 def test_a_long_list_is_one_level_however_long():
     rdf = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
-    cells = "\n".join(f"_:l{i} <{rdf}first> <http://x.org/C{i}> .\n_:l{i} <{rdf}rest> _:l{i + 1} ." for i in range(5000))
-    data = f"<http://x.org/U> <http://www.w3.org/2002/07/owl#unionOf> _:l0 .\n{cells}\n_:l5000 <{rdf}rest> <{rdf}nil> .\n"
+    cells = "\n".join(
+        f"_:l{i} <{rdf}first> <http://x.org/C{i}> .\n_:l{i} <{rdf}rest> _:l{i + 1} ." for i in range(5000)
+    )
+    data = (
+        f"<http://x.org/U> <http://www.w3.org/2002/07/owl#unionOf> _:l0 .\n{cells}\n"
+        f"_:l5000 <{rdf}rest> <{rdf}nil> .\n"
+    )
     assert len(load_bytes(data.encode()).triples) == 10_002

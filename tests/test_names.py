@@ -78,6 +78,8 @@ def test_equally_close_names_are_ambiguous_not_guessed(kb):
     assert labels == {"sour cream", "whipped cream"}
 
 
-@pytest.mark.parametrize("raw, norm", [("WoodenSpoon", "wooden spoon"), ("  Cow's   MILK ", "cows milk"), ("semi-liquid", "semi liquid")])
+@pytest.mark.parametrize(
+    "raw, norm", [("WoodenSpoon", "wooden spoon"), ("  Cow's   MILK ", "cows milk"), ("semi-liquid", "semi liquid")]
+)
 def test_normalize(raw, norm):
     assert normalize(raw) == norm

@@ -24,7 +24,9 @@ REAL = [
 
 
 def upload(client, data: bytes, filename: str = "ontology.ttl"):
-    return client.post("/api/ontologies", data={"file": (io.BytesIO(data), filename)}, content_type="multipart/form-data")
+    return client.post(
+        "/api/ontologies", data={"file": (io.BytesIO(data), filename)}, content_type="multipart/form-data"
+    )
 
 
 def ids(client) -> list[str]:
@@ -116,7 +118,8 @@ def test_an_unsupported_file_is_415(client):
 
 
 def test_a_broken_file_is_422_with_format_and_line(client):
-    error = error_of(upload(client, b"@prefix : <http://x.org/> .\n:a :b :c .\n:a :b .\n", "broken.ttl"), 422, "parse_error")
+    broken = b"@prefix : <http://x.org/> .\n:a :b :c .\n:a :b .\n"
+    error = error_of(upload(client, broken, "broken.ttl"), 422, "parse_error")
     assert error["format"] == "turtle" and error["line"] == 3 and "turtle" in error["tried"]
 
 

@@ -1,4 +1,7 @@
-"""The page in headless Chromium, used as a person would: graph, details, search, upload, query builder, inference, export."""
+"""The page in headless Chromium, used as a person would.
+
+Graph, details, search, upload, query builder, inference, export.
+"""
 
 from __future__ import annotations
 
@@ -138,15 +141,20 @@ def test_a_comment_shows_in_the_details(page):
     open_graph(page)
     x, y = node_point(page, f"{MIX}CircularMotion")
     page.mouse.click(x, y)
-    expect(page.get_by_test_id("node-comment")).to_have_text("Circles at a constant radius around the container's centre.")
+    expect(page.get_by_test_id("node-comment")).to_have_text(
+        "Circles at a constant radius around the container's centre."
+    )
 
 
 def test_the_views_toggle_adds_individuals_and_properties(page):
     open_graph(page)
     classes_only = page.evaluate("window.graphView.data.nodes.length")
     page.get_by_test_id("views-toggle").click()
-    page.wait_for_function("n => window.graphView.data.nodes.length > n && document.querySelector('[data-testid=graph]').dataset.state === 'ready'",
-                           arg=classes_only)
+    page.wait_for_function(
+        "n => window.graphView.data.nodes.length > n"
+        " && document.querySelector('[data-testid=graph]').dataset.state === 'ready'",
+        arg=classes_only,
+    )
     kinds = set(page.evaluate("window.graphView.data.nodes.map(n => n.kind)"))
     assert "property" in kinds
     expect(page.get_by_test_id("views-toggle")).to_have_text(re.compile("− individuals"))
@@ -193,12 +201,14 @@ def test_search_suggests_classes_as_you_type_and_the_keyboard_focuses_one(page):
     page.wait_for_function("id => window.graphView.focused === id", arg=target)
     expect(page.get_by_test_id("node-details").locator("h2")).to_have_text("semi-liquid ingredient")
     chosen = selected(page)
-    assert {target, f"{MIX}WetIngredient", f"{MIX}WhippedCream", "http://purl.obolibrary.org/obo/FOODON_00001772"} <= chosen
+    ancestors = {f"{MIX}WetIngredient", f"{MIX}WhippedCream", "http://purl.obolibrary.org/obo/FOODON_00001772"}
+    assert {target} | ancestors <= chosen
     assert f"{MIX}Whisk" not in chosen
     # the view zooms in to the class and centres it
     page.wait_for_function("""id => { const n = window.graphView.network, c = n.canvasToDOM(n.getPositions([id])[id]);
         const box = document.querySelector('[data-testid=graph]');
-        return n.getScale() > 0.99 && Math.abs(c.x - box.clientWidth / 2) < 5 && Math.abs(c.y - box.clientHeight / 2) < 5; }""",
+        return n.getScale() > 0.99
+            && Math.abs(c.x - box.clientWidth / 2) < 5 && Math.abs(c.y - box.clientHeight / 2) < 5; }""",
                            arg=target)
     screenshot(page, "search-focused")
 
@@ -220,7 +230,8 @@ def test_every_syntax_uploads_shows_progress_and_switches_the_graph(page):
     files["ofn"] = ("SOMA-HOME.owl", data_path("ontologies", "SOMA-HOME.owl").read_bytes())
     open_graph(page)
     page.evaluate("""() => { window.progressSeen = 0; const bar = document.querySelector('[data-testid=progress]');
-        new MutationObserver(() => { if (!bar.hidden) window.progressSeen++; }).observe(bar, {attributes: true, subtree: true, childList: true}); }""")
+        new MutationObserver(() => { if (!bar.hidden) window.progressSeen++; })
+            .observe(bar, {attributes: true, subtree: true, childList: true}); }""")
     names = []
     for fmt, (name, data) in files.items():
         record = upload(page, name, data)
@@ -272,7 +283,10 @@ def test_an_unsupported_file_and_a_broken_one_show_their_own_errors(page):
     expect(error.locator("strong")).to_have_text("Unsupported file type.")
     expect(error).to_contain_text(answer["error"]["message"])
     screenshot(page, "error-unsupported")
-    broken = b'<?xml version="1.0"?>\n<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">\n<rdf:Description rdf:about="http://x.org/a">\n</rdf:RDF>\n'
+    broken = (
+        b'<?xml version="1.0"?>\n<rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#">\n'
+        b'<rdf:Description rdf:about="http://x.org/a">\n</rdf:RDF>\n'
+    )
     answer = upload(page, "broken.owl", broken)
     assert answer["error"]["code"] == "parse_error"
     expect(error.locator("strong")).to_have_text("The ontology could not be parsed.")
@@ -296,9 +310,10 @@ def test_the_query_builder_chains_triples_and_runs_their_ask_query(page):
     hand_mixer = subject.input_value()
     predicate = page.get_by_test_id("qb-predicate")
     # only what the graph allows: hand mixer's own edges
-    expect(predicate.locator("option")).to_have_text(["(predicate)", "default_dimension_x value 0.12 (1)",
-                                                      "default_dimension_y value 0.07 (1)", "default_dimension_z value 0.30 (1)",
-                                                      "subClassOf (1)"])
+    expect(predicate.locator("option")).to_have_text([
+        "(predicate)", "default_dimension_x value 0.12 (1)", "default_dimension_y value 0.07 (1)",
+        "default_dimension_z value 0.30 (1)", "subClassOf (1)",
+    ])
     predicate.select_option("subClassOf")
     expect(page.get_by_test_id("qb-object").locator("option:checked")).to_have_text("mixer")
     page.get_by_test_id("qb-add").click()

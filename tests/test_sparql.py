@@ -83,7 +83,9 @@ def _workers_started(before: set[int]) -> list:
 # ---- check_query: lexical, in the parent
 
 
-@pytest.mark.parametrize("query", UPDATES + ["insert data { <http://x/a> <http://x/b> 1 }", PREFIXES + "DELETE DATA { mix:a mix:b mix:c }"])
+@pytest.mark.parametrize(
+    "query", UPDATES + ["insert data { <http://x/a> <http://x/b> 1 }", PREFIXES + "DELETE DATA { mix:a mix:b mix:c }"]
+)
 def test_updates_are_refused_with_the_keyword(query):
     with pytest.raises(QueryRefusedError) as info:
         check_query(query)
@@ -142,7 +144,9 @@ def test_deep_nesting_is_refused_before_it_can_crash_a_parser():
     check_query("SELECT * { FILTER(" + "(" * 100 + "1" + ")" * 100 + ") }")
 
 
-@pytest.mark.parametrize("query, line", [("", None), ("   \n", None), ("SELEC * { ?s ?p ?o }", 1), (PREFIXES + "{ ?s ?p ?o }", 4)])
+@pytest.mark.parametrize(
+    "query, line", [("", None), ("   \n", None), ("SELEC * { ?s ?p ?o }", 1), (PREFIXES + "{ ?s ?p ?o }", 4)]
+)
 def test_what_is_not_a_query_is_a_clear_query_error(query, line):
     with pytest.raises(QueryError) as info:
         check_query(query)
@@ -184,7 +188,8 @@ def test_select_gives_sparql_json_like_pyoxigraphs_own(runner, nt_path, local_st
 def test_typed_literals_and_blank_nodes_match_pyoxigraphs_serializer(runner, nt_path, local_store):
     query = "SELECT ?s ?p ?o WHERE { ?s ?p ?o FILTER(isBlank(?s) || isLiteral(?o)) }"
     answer = runner.run(nt_path, query)
-    types = {b["o"]["type"] for b in answer["results"]["bindings"]} | {b["s"]["type"] for b in answer["results"]["bindings"]}
+    bindings = answer["results"]["bindings"]
+    types = {b["o"]["type"] for b in bindings} | {b["s"]["type"] for b in bindings}
     assert {"bnode", "literal"} <= types
     expected = json.loads(local_store.query(query).serialize(format=ox.QueryResultsFormat.JSON))
 
@@ -265,13 +270,16 @@ def test_a_runaway_query_is_cut_off_its_worker_replaced_and_the_next_answered(ru
     assert info.value.fields["limit_s"] == 1.0
     after = _workers_started(set())
     (killed,) = set(before) - set(after)
-    assert killed.exitcode == -signal.SIGKILL and len(set(after) - set(before)) == 1, "the worker was not stopped and replaced"
+    assert killed.exitcode == -signal.SIGKILL and len(set(after) - set(before)) == 1, (
+        "the worker was not stopped and replaced"
+    )
     assert runner.run(nt_path, "ASK { ?s ?p ?o }")["boolean"] is True
 
 
 def test_a_property_path_over_everything_is_cut_off_too(runner, nt_path):
     with pytest.raises(QueryTimeoutError):
-        runner.run(nt_path, "SELECT (COUNT(*) AS ?n) WHERE { ?a (<x:p>|!<x:p>)* ?b . ?c (<x:p>|!<x:p>)* ?d }", timeout_s=1.0)
+        query = "SELECT (COUNT(*) AS ?n) WHERE { ?a (<x:p>|!<x:p>)* ?b . ?c (<x:p>|!<x:p>)* ?d }"
+        runner.run(nt_path, query, timeout_s=1.0)
     assert runner.run(nt_path, "ASK {}")["boolean"] is True
 
 
@@ -280,7 +288,8 @@ def test_rows_past_max_rows_are_cut_and_flagged(runner, nt_path):
     assert len(answer["results"]["bindings"]) == 5 and answer["truncated"] is True
     answer = runner.run(nt_path, "CONSTRUCT WHERE { ?s ?p ?o }", max_rows=7)
     assert len(answer["results"]["bindings"]) == 7 and answer["truncated"] is True
-    count = int(runner.run(nt_path, "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }")["results"]["bindings"][0]["n"]["value"])
+    counted = runner.run(nt_path, "SELECT (COUNT(*) AS ?n) WHERE { ?s ?p ?o }")
+    count = int(counted["results"]["bindings"][0]["n"]["value"])
     answer = runner.run(nt_path, "SELECT * WHERE { ?s ?p ?o }", max_rows=count)
     assert len(answer["results"]["bindings"]) == count and "truncated" not in answer
 
