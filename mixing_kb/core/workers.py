@@ -291,7 +291,8 @@ class WorkerPool:
         try:
             while task is not None:
                 assert worker is not None  # a task is kept below only with a worker to run it
-                keep, replace = self._execute(worker, task)
+                keep, replace, failure = self._execute(worker, task)
+                failed = task.future
                 if keep and self.tasks_per_worker is not None and worker.tasks >= self.tasks_per_worker:
                     keep = False  # retired: the next task gets a new one
                     worker.stop(kill=False)
@@ -303,6 +304,8 @@ class WorkerPool:
                         self._all.discard(worker)
                         worker = None
                     if self._generation != generation:
+                        if failure is not None:
+                            failed.set_exception(failure)
                         return  # closed meanwhile: the workers and the queue are not this thread's any more
                     task = self._queue.popleft() if self._queue else None
                     if worker is None and (task is not None or replace):
@@ -320,24 +323,28 @@ class WorkerPool:
                             task = None
                     if task is None and worker is not None:
                         self._idle.append(worker)
+                # reported once the replacement is started, so whoever sees the failure finds the pool whole
+                if failure is not None:
+                    failed.set_exception(failure)
                 if lost is not None:
                     lost[0].future.set_exception(lost[1])
         finally:
             with self._lock:
                 self._threads.discard(threading.current_thread())
 
-    def _execute(self, worker: _Worker, task: _Task) -> tuple[bool, bool]:
-        """Run one task; (whether the worker can take another, whether a dead one is to be replaced)."""
+    def _execute(self, worker: _Worker, task: _Task) -> tuple[bool, bool, BaseException | None]:
+        """Run one task; (whether the worker can take another, whether a dead one is to be replaced, the
+        failure to report once it is replaced)."""
         future = task.future
         if not future.set_running_or_notify_cancel():
-            return True, False
+            return True, False, None
         if not worker.wait_ready(self.start_timeout_s):  # starting a worker is not the task's time
             future.set_exception(MixingError(
                 f"The {self.name} process did not start within {self.start_timeout_s:g} s (exit code "
                 f"{worker.process.exitcode}); a main module that does work on import needs an "
                 "if __name__ == '__main__' guard."
             ))
-            return False, False
+            return False, False, None
         try:
             if task.on_start is not None:
                 pid = worker.process.pid
@@ -345,11 +352,10 @@ class WorkerPool:
                 task.on_start(pid)
             worker.conn.send(task.args)
         except (EOFError, OSError):
-            future.set_exception(Died(worker.exit_code()))
-            return False, True
+            return False, True, Died(worker.exit_code())
         except Exception as exc:  # args that do not pickle, or on_start failing: the worker never saw the task
             future.set_exception(exc)
-            return True, False
+            return True, False, None
         worker.tasks += 1
         deadline = None if task.timeout_s is None else time.monotonic() + task.timeout_s
         try:
@@ -358,8 +364,7 @@ class WorkerPool:
                 if left is not None and left <= 0:
                     assert task.timeout_s is not None  # there is a deadline only for a limit
                     worker.stop()
-                    future.set_exception(TimedOut(task.timeout_s))
-                    return False, True
+                    return False, True, TimedOut(task.timeout_s)
                 if not worker.conn.poll(left):
                     continue
                 kind, value = worker.conn.recv()
@@ -371,11 +376,9 @@ class WorkerPool:
                     future.set_result(value)
                 else:
                     future.set_exception(value)
-                return True, False
+                return True, False, None
         except (EOFError, OSError):
-            future.set_exception(Died(worker.exit_code()))
-            return False, True
+            return False, True, Died(worker.exit_code())
         except Exception as exc:  # on_message failed, or a reply did not unpickle: the task's stream is lost
             worker.stop()
-            future.set_exception(exc)
-            return False, True
+            return False, True, exc
