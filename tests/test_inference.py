@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from mixing_kb.core.knowledge import action_radius
 from conftest import load_json
+from mixing_kb.core.knowledge import action_radius
 
 CASES = load_json("acceptance", "inference_cases.json")
 

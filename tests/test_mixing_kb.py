@@ -8,8 +8,8 @@ import sys
 import pytest
 
 import mixing_kb
-from mixing_kb.core.errors import NoRuleError, RequestError, UnknownNameError
 from conftest import ROOT
+from mixing_kb.core.errors import NoRuleError, RequestError, UnknownNameError
 
 
 def test_infer_function():

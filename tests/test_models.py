@@ -6,7 +6,15 @@ import pytest
 
 from mixing_kb.core.errors import RequestError
 from mixing_kb.core.models import (
-    MAX_DENSITY, MAX_INGREDIENTS, GraphQuery, Inference, InferenceRequest, SearchQuery, SimulationSettings, SparqlRequest, parse,
+    MAX_DENSITY,
+    MAX_INGREDIENTS,
+    GraphQuery,
+    Inference,
+    InferenceRequest,
+    SearchQuery,
+    SimulationSettings,
+    SparqlRequest,
+    parse,
 )
 
 

@@ -7,11 +7,22 @@ from __future__ import annotations
 
 import json
 from datetime import datetime
-from functools import lru_cache
+from functools import cache
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, RootModel, Strict, StringConstraints, ValidationError
-from pydantic import ValidationInfo, WithJsonSchema, field_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    RootModel,
+    Strict,
+    StringConstraints,
+    ValidationError,
+    ValidationInfo,
+    WithJsonSchema,
+    field_validator,
+)
 from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import PydanticCustomError
 
@@ -68,12 +79,12 @@ class InferenceRequest(_Request):
     reasoner: Literal["fast", "hermit"] = "fast"
 
     @classmethod
-    def from_json(cls, data: Any) -> "InferenceRequest":
+    def from_json(cls, data: Any) -> InferenceRequest:
         """Validate a decoded JSON body; RequestError names the first thing wrong."""
         return parse(cls, data)
 
     @classmethod
-    def of(cls, **kwargs: Any) -> "InferenceRequest":
+    def of(cls, **kwargs: Any) -> InferenceRequest:
         """Build and validate from keyword arguments (lists or tuples alike); None means not given."""
         return parse(cls, {k: v for k, v in kwargs.items() if v is not None})
 
@@ -727,7 +738,7 @@ class SchemaGenerator(GenerateJsonSchema):
         return value
 
 
-@lru_cache(maxsize=None)
+@cache
 def _schema(model: type[BaseModel]) -> dict[str, Any]:
     return model.model_json_schema(schema_generator=SchemaGenerator)
 

@@ -35,12 +35,12 @@ class Settings:
         return self.substeps * self.timestep
 
     @classmethod
-    def of(cls, requested: SimulationSettings | None) -> "Settings":
+    def of(cls, requested: SimulationSettings | None) -> Settings:
         """The settings of a validated request's "settings" (None: the defaults)."""
         return cls(**requested.model_dump()) if requested is not None else cls()
 
     @classmethod
-    def from_json(cls, data: Any) -> "Settings":
+    def from_json(cls, data: Any) -> Settings:
         """The request's "settings" object; RequestError names the first thing wrong."""
         return cls.of(None if data is None else parse(SimulationSettings, data, at=("settings",)))
 

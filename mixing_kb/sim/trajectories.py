@@ -57,9 +57,10 @@ show contacts.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Callable, Iterable, Mapping, NamedTuple, Sequence
+from typing import Any, NamedTuple
 from xml.sax.saxutils import escape
 
 import numpy as np
@@ -172,7 +173,7 @@ class Trajectory:
         }
 
     @classmethod
-    def from_json(cls, data: Mapping[str, Any]) -> "Trajectory":
+    def from_json(cls, data: Mapping[str, Any]) -> Trajectory:
         """A trajectory from what to_json() gave."""
         return cls(
             points=np.array(data["points"], dtype=float).reshape(-1, 3),

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 from ..errors import MissingDimensionsError, NoRuleError, ReasonerError
 from ..models import (
-    IngredientMatch, Inference, InferenceRequest, MotionEntry, MotionRef, NameMatch, ObjectMatch, RuleRef, TaskStep,
+    Inference,
+    InferenceRequest,
+    IngredientMatch,
+    MotionEntry,
+    MotionRef,
+    NameMatch,
+    ObjectMatch,
+    RuleRef,
+    TaskStep,
 )
 from .base import MIX, KnowledgeBase, Term, local_name
 from .names import Match
