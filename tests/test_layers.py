@@ -262,3 +262,18 @@ def test_importing_sim_loads_no_web_library():
     loaded = _import_in_a_fresh_interpreter(names)
     assert {"mixing_kb.sim.jobs", "mixing_kb.sim.scene", "pybullet"} <= loaded
     assert {m for m in loaded if m.split(".")[0] in WEB_ONLY or m.startswith("mixing_kb.web")} == set()
+
+
+def test_inferring_loads_none_of_the_ontology_parsers():
+    code = (
+        "import sys, mixing_kb\n"
+        f"assert mixing_kb.__file__.startswith({str(PACKAGE)!r}), mixing_kb.__file__\n"
+        "mixing_kb.infer(task='mix', ingredients=['milk'])\n"
+        "print('\\n'.join(sys.modules))\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    loaded = {m.split(".")[0] for m in done.stdout.split()}
+    assert "rdflib" in loaded and "pydantic" in loaded  # the knowledge base and its schema did load
+    assert loaded & {"pyoxigraph", "pyhornedowl", "lxml", "flask", "pybullet"} == set()

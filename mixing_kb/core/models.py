@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 from datetime import datetime
 from functools import cache
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -27,9 +28,6 @@ from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import PydanticCustomError
 
 from .errors import RequestError
-from .ontologies.graph import VIEWS
-from .ontologies.loading import FORMATS
-from .ontologies.query_builder import MAX_TRIPLES
 
 MAX_NAME = 200
 MAX_INGREDIENTS = 50
@@ -39,6 +37,21 @@ MAX_QUERY_TEXT = 200
 MAX_DENSITY = 1000.0
 MAX_REPETITIONS = 10
 NOT_BLANK = r"\S"
+# The ontology modules import these from here, so that the schema loads none of their parsers.
+FORMATS = MappingProxyType({
+    "rdfxml": "RDF/XML",
+    "turtle": "Turtle",
+    "ntriples": "N-Triples",
+    "n3": "N3",
+    "jsonld": "JSON-LD",
+    "trig": "TriG",
+    "owlxml": "OWL/XML",
+    "ofn": "OWL functional syntax",
+    "omn": "Manchester syntax",
+    "obo": "OBO flat file format",
+})
+VIEWS = ("classes", "individuals", "properties")
+MAX_TRIPLES = 200
 
 Name = Annotated[str, Strict(), StringConstraints(min_length=1, max_length=MAX_NAME, pattern=NOT_BLANK)]
 Metre = Annotated[float, Strict(), Field(gt=0, le=MAX_DIMENSION_M, allow_inf_nan=False)]

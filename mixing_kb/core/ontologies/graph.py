@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import pyoxigraph as ox
 
+from ..models import VIEWS
 from ..namespaces import DUL, MIX, OWL, RDF, RDFS, SKOS, SOMA, XSD
 from ..namespaces import local_name as _local
 
@@ -50,7 +51,6 @@ OPERATOR_SPARQL = {"AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl
 # Only these predicates of blank nodes matter for class expressions; the rest is skipped.
 EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
                          *RESTRICTION_KINDS, *OPERATORS}
-VIEWS = ("classes", "individuals", "properties")
 _RELEVANT = frozenset(
     EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY}
 )

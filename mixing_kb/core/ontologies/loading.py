@@ -16,7 +16,6 @@ import re
 import xml.parsers.expat
 from dataclasses import dataclass, field
 from pathlib import PurePosixPath
-from types import MappingProxyType
 from typing import Literal
 
 import numpy as np
@@ -25,22 +24,10 @@ import pyoxigraph as ox
 from lxml import etree
 
 from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from ..models import FORMATS
 from ..namespaces import OWL, RDF
 
 __all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format"]
-
-FORMATS = MappingProxyType({
-    "rdfxml": "RDF/XML",
-    "turtle": "Turtle",
-    "ntriples": "N-Triples",
-    "n3": "N3",
-    "jsonld": "JSON-LD",
-    "trig": "TriG",
-    "owlxml": "OWL/XML",
-    "ofn": "OWL functional syntax",
-    "omn": "Manchester syntax",
-    "obo": "OBO flat file format",
-})
 
 # Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
 # RDF/XML and JSON-LD parsers slow down with the square of the depth; real ontologies stay far below.

@@ -6,13 +6,13 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 from ..errors import RequestError
+from ..models import MAX_TRIPLES
 from .graph import PREFIXES, Edge, OntologyGraph
 
 __all__ = ["QueryBuilder", "HIERARCHY_KINDS"]
 
 HIERARCHY_KINDS = {"subClassOf", "equivalentClass", "implicit"}
 OPERAND_NAMES = {"AND": "and", "OR": "or", "NOT": "not", "ONE OF": "one of"}
-MAX_TRIPLES = 200
 MAX_SUGGESTIONS = 500
 
 
