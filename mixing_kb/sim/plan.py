@@ -21,7 +21,7 @@ from mixing_kb.core.models import Inference
 from . import trajectories
 from .robot import DOWN, FINGER_OPEN, HAND_LINK
 from .scene import ROBOT_BASE, Scene
-from .settings import Settings, check
+from .settings import Settings, Sized, check
 
 ROBOT = "Franka Emika Panda (pybullet_data franka_panda/panda.urdf), fixed on the table"
 FIXTURE = ("The container is held by a fixture, a fixed constraint to the world, in place of the second arm "
@@ -68,19 +68,21 @@ class _Failure(Exception):
 def simulate(inference: Inference, settings: Settings | None = None, *, progress: Progress | None = None) -> Run:
     """Run the inferred task tree on a Panda in a headless pybullet world and measure it."""
     settings = settings or Settings()
-    check(inference, force=settings.force)
-    return _Plan(inference, settings, progress).run()
+    tool, container = check(inference, force=settings.force)
+    return _Plan(inference, settings, progress, tool, container).run()
 
 
 class _Plan:
     """One run: the scene, the phases done so far and the measurements."""
 
-    def __init__(self, inference: Inference, settings: Settings, progress: Progress | None) -> None:
+    def __init__(
+        self, inference: Inference, settings: Settings, progress: Progress | None, tool: Sized, container: Sized,
+    ) -> None:
         self.inference = inference
         self.settings = settings
         self.report = progress or (lambda fraction, phase: None)
-        self.tool_dims = tuple(inference.tool.dimensions)
-        self.container_dims = tuple(inference.container.dimensions)
+        self.tool, self.container = tool, container
+        self.tool_dims, self.container_dims = tool.dimensions, container.dimensions
         self.motions = inference.motions
         kwargs: dict[str, Any] = {"container": self.container_dims, "tool": self.tool_dims, "force": settings.force}
         if settings.density is not None:
@@ -130,7 +132,7 @@ class _Plan:
         wall0 = time.perf_counter()
         self.report(0.0, "build scene")
         self.scene = Scene(
-            container=self.container_dims, tool=self.tool_dims, tool_name=self.inference.tool.name,
+            container=self.container_dims, tool=self.tool_dims, tool_name=self.tool.name,
             timestep=s.timestep, solver_iterations=s.solver_iterations,
             robot_options={"ik_iterations": s.ik_iterations, "position_gain": s.position_gain, "velocity_gain": s.velocity_gain},
         )
@@ -219,6 +221,7 @@ class _Plan:
 
     def _tip_offset(self) -> np.ndarray:
         """Where the tip is from the grasp point, in the world, for a gripper pointing down."""
+        assert self.tip_local is not None, "the tip is followed only once the tool is grasped"
         return np.array(self.scene.client.multiplyTransforms([0, 0, 0], DOWN, self.tip_local.tolist(), [0, 0, 0, 1])[0])
 
     def _move(self, goal, *, tip: bool, what: str, tolerance: float | None = None) -> None:
@@ -342,8 +345,8 @@ class _Plan:
                 "robot": ROBOT,
                 "robot_base": list(ROBOT_BASE),
                 "container_holder": FIXTURE,
-                "tool": {"name": self.inference.tool.label, "dimensions": list(self.tool_dims), "head": scene.tool.kind},
-                "container": {"name": self.inference.container.label, "dimensions": list(self.container_dims),
+                "tool": {"name": self.tool.label, "dimensions": list(self.tool_dims), "head": scene.tool.kind},
+                "container": {"name": self.container.label, "dimensions": list(self.container_dims),
                               "wall_segments": scene.container.segments},
                 "settings": {k: v for k, v in asdict(self.settings).items() if k != "snapshot_size"},
                 "frame": "container: origin on its axis at the mixing height "

@@ -7,9 +7,9 @@ from typing import Any
 
 from mixing_kb.core.errors import InfeasibleMotionError, MissingDimensionsError
 from mixing_kb.core.knowledge.radius import UPPER, extent
-from mixing_kb.core.models import MAX_DENSITY, MAX_REPETITIONS, Inference, SimulationSettings, parse
+from mixing_kb.core.models import MAX_DENSITY, MAX_REPETITIONS, Inference, ObjectMatch, SimulationSettings, parse
 
-__all__ = ["MAX_DENSITY", "MAX_REPETITIONS", "Settings", "check"]
+__all__ = ["MAX_DENSITY", "MAX_REPETITIONS", "Settings", "Sized", "check"]
 
 
 @dataclass(frozen=True)
@@ -49,20 +49,33 @@ class Settings:
         return {name: getattr(self, name) for name in SimulationSettings.model_fields}
 
 
-def check(inference: Inference, *, force: bool = False) -> None:
-    """Refuse what cannot be simulated: no sizes (MissingDimensionsError), a tool that does not fit (InfeasibleMotionError)."""
-    tool, container = inference.tool, inference.container
-    for what, obj in (("tool", tool), ("container", container)):
-        if obj is None or not obj.dimensions:
-            raise MissingDimensionsError(
-                f"A simulation needs a {what} with a size: name one the knowledge base knows, or give {what}_dimensions.",
-                field=what,
-            )
+@dataclass(frozen=True)
+class Sized:
+    """The tool or the container of a run, with the size check() made sure it has."""
+
+    name: str | None
+    label: str | None
+    dimensions: tuple[float, ...]  # x, y, z in metres
+
+
+def _sized(what: str, obj: ObjectMatch | None) -> Sized:
+    if obj is None or not obj.dimensions:
+        raise MissingDimensionsError(
+            f"A simulation needs a {what} with a size: name one the knowledge base knows, "
+            f"or give {what}_dimensions.",
+            field=what,
+        )
+    return Sized(obj.name, obj.label, tuple(obj.dimensions))
+
+
+def check(inference: Inference, *, force: bool = False) -> tuple[Sized, Sized]:
+    """The tool and container with their sizes; raises when one has no size or the tool does not fit."""
+    tool, container = _sized("tool", inference.tool), _sized("container", inference.container)
     if force:
-        return
+        return tool, container
     for m in inference.motions:
-        if m.feasible is False:
-            radius = m.action_radius
+        radius = m.action_radius
+        if m.feasible is False and radius is not None:  # feasible is None exactly when there is no radius
             c_ext, t_ext = extent(container.dimensions), extent(tool.dimensions)
             why = "below zero" if radius.upper < 0 else f"below the lower radius {radius.lower:g} m"
             raise InfeasibleMotionError(
@@ -72,3 +85,4 @@ def check(inference: Inference, *, force: bool = False) -> None:
                 f"{why}. Send settings.force = true to run it anyway and see the contacts.",
                 motion=m.name, action_radius=radius.model_dump(), container_extent_m=c_ext, tool_extent_m=t_ext,
             )
+    return tool, container
