@@ -25,7 +25,7 @@ from pydantic import (
     field_validator,
 )
 from pydantic.json_schema import GenerateJsonSchema
-from pydantic_core import PydanticCustomError
+from pydantic_core import ErrorDetails, PydanticCustomError
 
 from .errors import RequestError
 
@@ -823,16 +823,19 @@ def _what(node: dict[str, Any], defs: dict[str, Any], ctx: dict[str, Any]) -> st
     return "valid"
 
 
+_KINDS: dict[type, str] = {dict: "an object", list: "a list"}
+
+
 def _shown(value: Any) -> str:
     text = json.dumps(value, ensure_ascii=False, default=str)
     if len(text) <= 60:
         return text
     if isinstance(value, str):
         return f"a string of {len(value)} characters"
-    return {dict: "an object", list: "a list"}.get(type(value), text[:60] + "…")
+    return _KINDS.get(type(value), text[:60] + "…")
 
 
-def _request_error(model: type[BaseModel], error: dict[str, Any], at: tuple[str, ...], noun: str) -> RequestError:
+def _request_error(model: type[BaseModel], error: ErrorDetails, at: tuple[str, ...], noun: str) -> RequestError:
     schema = _schema(model)
     defs = schema.get("$defs", {})
     loc = tuple(error["loc"])

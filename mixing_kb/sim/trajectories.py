@@ -266,7 +266,7 @@ def _dimensions(value: Any, what: str) -> tuple[float, float, float]:
         raise ValueError(f"{what} must be three sizes in metres (x, y, z).") from None
     if len(dims) != 3 or not all(math.isfinite(v) and v > 0 for v in dims):
         raise ValueError(f"{what} must be three sizes in metres (x, y, z), all greater than 0.")
-    return dims  # type: ignore[return-value]
+    return dims
 
 
 def _density(value: Any) -> float:
@@ -503,11 +503,11 @@ def _sample(curves: Iterable[Curve], step: float) -> np.ndarray:
     clock = np.concatenate([[0.0], np.cumsum(duration)])
     # every join of two pieces (a corner, a reversal, the rim or the centre) is a waypoint of its own
     joins = clock[np.r_[0, np.flatnonzero(np.diff(owner_)) + 1, len(size)]]
-    ticks = [joins[:1]]
-    for begin, end in zip(joins[:-1], joins[1:]):
+    spans = [joins[:1]]
+    for begin, end in zip(joins[:-1], joins[1:], strict=True):
         n = max(1, math.ceil((end - begin) / (step * SPACING_SAFETY)))
-        ticks.append(begin + (end - begin) * np.arange(1, n + 1) / n)
-    ticks = np.concatenate(ticks)
+        spans.append(begin + (end - begin) * np.arange(1, n + 1) / n)
+    ticks = np.concatenate(spans)
     edge = np.clip(np.searchsorted(clock, ticks, side="right") - 1, 0, len(size) - 1)
     frac = np.clip((ticks - clock[edge]) / duration[edge], 0.0, 1.0)
     which, t = owner_[edge], t0_[edge] + frac * (t1_[edge] - t0_[edge])

@@ -7,6 +7,7 @@ import secrets
 from pathlib import Path
 
 from flask import Flask
+from flask.json.provider import DefaultJSONProvider
 
 import mixing_kb
 from mixing_kb.core.files import write_atomic
@@ -19,6 +20,13 @@ from mixing_kb.sim.jobs import SimulationJobs
 from . import inference, ontologies, openapi, pages, simulations, sparql
 from .cli import infer_command, simulate_command
 from .errors import register_error_handlers
+
+
+class _JSONProvider(DefaultJSONProvider):
+    """Flask's JSON, keeping keys in their order and text as it is (not escaped to ASCII)."""
+
+    sort_keys = False
+    ensure_ascii = False
 
 
 def create_app(test_config: dict | None = None) -> Flask:
@@ -51,8 +59,7 @@ def create_app(test_config: dict | None = None) -> Flask:
         app.config["MAX_CONTENT_LENGTH"] = app.config["MAX_UPLOAD_BYTES"] + 64 * 1024
     if not app.config.get("SECRET_KEY"):
         app.config["SECRET_KEY"] = _secret_key(Path(app.instance_path) / "secret_key")
-    app.json.sort_keys = False
-    app.json.ensure_ascii = False
+    app.json = _JSONProvider(app)
 
     app.extensions["mixing_engine"] = mixing_kb.engine(Path(app.config["ONTOLOGY"]))
     app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 from flask import Flask, jsonify, request
-from werkzeug.exceptions import HTTPException
+from werkzeug.exceptions import HTTPException, MethodNotAllowed
 
 from ..core.errors import MixingError
 
@@ -35,13 +35,14 @@ def register_error_handlers(app: Flask) -> None:
         message = exc.description or exc.name
         if exc.code == 400 and "JSON" in (message or ""):
             code = "invalid_json"
-        body = {"error": {"code": code, "message": message}}
-        if exc.code == 405 and getattr(exc, "valid_methods", None):
-            body["error"]["allowed"] = sorted(exc.valid_methods)
-        response = jsonify(body)
+        error: dict[str, object] = {"code": code, "message": message}
+        allowed = sorted(exc.valid_methods) if isinstance(exc, MethodNotAllowed) and exc.valid_methods else None
+        if allowed:
+            error["allowed"] = allowed
+        response = jsonify({"error": error})
         response.status_code = exc.code or 500
-        if exc.code == 405 and getattr(exc, "valid_methods", None):
-            response.headers["Allow"] = ", ".join(sorted(exc.valid_methods))
+        if allowed:
+            response.headers["Allow"] = ", ".join(allowed)
         return response
 
     @app.errorhandler(Exception)

@@ -33,10 +33,12 @@ def _too_large(*, parsing: bool = False) -> UploadTooLargeError:
     length, most = request.content_length, request.max_content_length
     if parsing and length is not None and (most is None or length <= most):
         # within the size limit, so werkzeug's form limits stopped it: a big text field or very many parts
+        memory = request.max_form_memory_size
+        over = f" over {size(memory)}" if memory is not None else ""
         return UploadTooLargeError(
-            f"The form holds more than the file: a field other than 'file' over {size(request.max_form_memory_size)} "
+            f"The form holds more than the file: a field other than 'file'{over} "
             f"or more than {request.max_form_parts} parts; send the file alone, as the field 'file'.",
-            limit_bytes=request.max_form_memory_size,
+            limit_bytes=memory,
         )
     return UploadTooLargeError(f"The upload is larger than the limit of {size(limit)}.", limit_bytes=limit)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from ..errors import MissingDimensionsError, NoRuleError, ReasonerError
 from ..models import (
     Inference,
@@ -18,11 +20,21 @@ from .base import MIX, KnowledgeBase, Term, local_name
 from .names import Match
 from .radius import LOWER, UPPER, extent, motion_radius
 
+if TYPE_CHECKING:
+    from .reasoner import HermitReasoner
+
 __all__ = ["InferenceRequest", "Engine"]
 
 
 def _fmt(x: float) -> str:
     return f"{x:.6g}"
+
+
+def _ingredient_type(match: Match) -> str:
+    """The local name of a resolved ingredient's type; the knowledge base gives every ingredient one."""
+    if match.term.type is None:
+        raise ValueError(f"The ingredient {match.term.iri} has no ingredient type.")
+    return match.term.type
 
 
 class Engine:
@@ -32,10 +44,10 @@ class Engine:
         self.kb = kb
         self.rules = kb.rules
         self.names = kb.names
-        self._reasoner = None
+        self._reasoner: HermitReasoner | None = None
 
     @property
-    def reasoner(self):
+    def reasoner(self) -> HermitReasoner:
         if self._reasoner is None:
             from .reasoner import HermitReasoner
 
@@ -109,7 +121,7 @@ class Engine:
             f"{task.input!r} → {task.term.label} ({task.term.name}, score {task.score:.0f})",
         ]
         for m in ingredients:
-            chain = kb.subsumption_chain(m.term.iri, str(MIX[m.term.type]))
+            chain = kb.subsumption_chain(m.term.iri, str(MIX[_ingredient_type(m)]))
             explanation.append(" ⊑ ".join(chain) if len(chain) > 1 else f"{chain[0]} is an ingredient type")
         explanation.append("signature: {" + ", ".join(sig_names) + "}")
         explanation.append(f"rule {rule.name}: {rule.text}")
@@ -123,7 +135,7 @@ class Engine:
             for pname, value in params.items():
                 explanation.append(f"{motion.name} ⊑ {pname} value {_fmt(value)}")
             radius = motion_radius(params, cont_dims, tool_dims) if cont_dims and tool_dims else None
-            if radius is not None:
+            if radius is not None and cont_dims and tool_dims:  # a radius means both sizes are known
                 cont_ext, tool_ext = extent(cont_dims), extent(tool_dims)
                 explanation.append(
                     f"{motion.name} radius: upper = ({_fmt(cont_ext)}·{_fmt(params[UPPER])} − {_fmt(tool_ext)})/2 = "
@@ -146,11 +158,13 @@ class Engine:
         if cont_dims is None:
             warnings.append("No container was named, so no action radii were computed.")
         elif tool_dims is None:
-            warnings.append("No tool was named, so no action radii were computed; the task tree lists the tools that fit.")
+            warnings.append(
+                "No tool was named, so no action radii were computed; the task tree lists the tools that fit."
+            )
 
         return Inference(
             task=NameMatch(**task.to_dict()),
-            ingredients=[IngredientMatch(**m.to_dict(), type=m.term.type) for m in ingredients],
+            ingredients=[IngredientMatch(**m.to_dict(), type=_ingredient_type(m)) for m in ingredients],
             tool=self._object_match(tool_match, tool_dims, tool_src, request.tool_dimensions),
             container=self._object_match(container_match, cont_dims, cont_src, request.container_dimensions),
             signature=sig_names,
