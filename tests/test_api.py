@@ -11,7 +11,7 @@ def test_openapi_describes_the_endpoints(client):
     assert {"/api/infer", "/api/vocabulary", "/api/openapi.json"} <= set(doc["paths"])
     from jsonschema import Draft202012Validator
 
-    for name, schema in doc["components"]["schemas"].items():
+    for schema in doc["components"]["schemas"].values():
         Draft202012Validator.check_schema(schema)
 
 

@@ -25,7 +25,7 @@ def test_acceptance_case(client, validate, case):
     body = response.get_json()
     validate(body, "InferResponse")
     assert [m["name"] for m in body["motions"]] == [m["motion"] for m in case["expected_motions"]]
-    for got, want in zip(body["motions"], case["expected_motions"]):
+    for got, want in zip(body["motions"], case["expected_motions"], strict=True):
         assert got["parameters"] == pytest.approx(want["parameters"])
         assert got["action_radius"] == pytest.approx(want["action_radius"], abs=1e-9)
 

@@ -238,7 +238,7 @@ def lobe_centres(points, upper):
     right = points[:, 0] > upper / 4
     starts = np.flatnonzero(right & ~np.r_[False, right[:-1]])
     stops = np.flatnonzero(right & ~np.r_[right[1:], False]) + 1
-    return [float(points[a:b, 1].min() + points[a:b, 1].max()) / 2 for a, b in zip(starts, stops)]
+    return [float(points[a:b, 1].min() + points[a:b, 1].max()) / 2 for a, b in zip(starts, stops, strict=True)]
 
 
 @pytest.mark.parametrize("tool, container", PAIRS[:4])
@@ -261,12 +261,14 @@ def test_ellipse_layout_takes_the_largest_sampled_major_radius_that_fits(upper, 
     assert np.allclose(np.diff(offsets), shift) and offsets.sum() == pytest.approx(0, abs=1e-12)
     theta = np.linspace(0, 2 * np.pi, 200001)
     candidates = np.linspace(upper, upper / 2, T.ELLIPSE_CANDIDATES)
-    for centre, major in zip(offsets, majors):
-        def reach(a):
-            return np.hypot(a * np.cos(theta), centre + minor * np.sin(theta)).max()
-        assert upper / 2 <= major <= upper and reach(major) <= upper + 1e-12
+
+    def reach(a, centre):
+        return np.hypot(a * np.cos(theta), centre + minor * np.sin(theta)).max()
+
+    for centre, major in zip(offsets, majors, strict=True):
+        assert upper / 2 <= major <= upper and reach(major, centre) <= upper + 1e-12
         i = int(np.flatnonzero(np.isclose(candidates, major))[0])
-        assert i == 0 or reach(candidates[i - 1]) > upper
+        assert i == 0 or reach(candidates[i - 1], centre) > upper
 
 
 def test_elliptical_points_lie_on_ellipses_with_y_from_its_own_centre():
@@ -275,7 +277,8 @@ def test_elliptical_points_lie_on_ellipses_with_y_from_its_own_centre():
     minor, offsets, majors = T._ellipse_layout(upper, entry.parameters["ellipse_shift"])
     traj = T.plan_motion(entry, container=cont, tool=tool, repetitions=1)
     lobe = traj.points[traj.points[:, 0] > upper / 4]
-    fits = [np.abs((lobe[:, 0] / a) ** 2 + ((lobe[:, 1] - c) / minor) ** 2 - 1) < 1e-9 for c, a in zip(offsets, majors)]
+    fits = [np.abs((lobe[:, 0] / a) ** 2 + ((lobe[:, 1] - c) / minor) ** 2 - 1) < 1e-9
+            for c, a in zip(offsets, majors, strict=True)]
     assert np.all(np.any(fits, axis=0))
     assert all(f.any() for f in fits)
 
@@ -323,7 +326,7 @@ def test_a_sequence_plans_the_first_motion_too_and_each_part_as_planned_alone():
     parts = [entry_from_ontology(n, cont, tool) for n in ("CircularMotion", "FoldingMotion", DIVING)]
     traj = T.plan_sequence(parts, container=cont, tool=tool, repetitions=1)
     assert [s.name for s in traj.segments] == ["CircularMotion", T.TRANSITION, "FoldingMotion", T.TRANSITION, DIVING]
-    for seg, part in zip(traj.segments[::2], parts):
+    for seg, part in zip(traj.segments[::2], parts, strict=True):
         alone = T.plan_motion(part, container=cont, tool=tool, repetitions=1).points
         assert np.array_equal(traj.points[seg.start : seg.stop], alone)
 
@@ -442,8 +445,8 @@ def test_svg_parses_and_draws_rim_radii_planned_and_executed_paths_legend_and_sc
     root = ET.fromstring(traj.to_svg(executed=executed))
     assert root.tag == SVG + "svg"
     lines = root.findall(f"{SVG}polyline")
-    assert [l.get("stroke") for l in lines] == ["#0072b2", "#d55e00"]
-    assert all(len(l.get("points").split()) <= T.SVG_MAX_POINTS for l in lines)
+    assert [line.get("stroke") for line in lines] == ["#0072b2", "#d55e00"]
+    assert all(len(line.get("points").split()) <= T.SVG_MAX_POINTS for line in lines)
     rim = root.find(f"{SVG}ellipse")
     assert float(rim.get("rx")) < float(rim.get("ry"))  # the pot is 0.31 × 0.37 m
     assert any(c.get("stroke-dasharray") for c in root.findall(f"{SVG}circle"))

@@ -1,1 +1,1 @@
-"""The plain-Python core: the exception tree, the mixing knowledge base, any-ontology tools and the helpers they share (files, cache, workers, namespaces); no Flask, no pybullet."""
+"""The plain-Python core: errors, the knowledge base, any-ontology tools and shared helpers; no Flask, no pybullet."""

@@ -240,7 +240,8 @@ class SimulationSettings(_Request):
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"force": True, "repetitions": 2}]})
 
-    force: Annotated[bool, Strict()] = Field(False, description="Run a motion the tool does not fit, to see the contacts.")
+    force: Annotated[bool, Strict()] = Field(
+        False, description="Run a motion the tool does not fit, to see the contacts.")
     density: Annotated[float, Strict(), Field(gt=0, le=MAX_DENSITY, allow_inf_nan=False)] | None = Field(
         None, description="Waypoints per metre of path (default 250).")
     repetitions: Annotated[int, Strict(), Field(ge=1, le=MAX_REPETITIONS)] | None = Field(
@@ -277,7 +278,8 @@ class SimulationMetrics(_Answer):
 
     tracking_error_mm: TrackingError
     tool_container_contacts: int = Field(ge=0, description="Simulation steps with contact between tool and container.")
-    max_radius_m: float = Field(ge=0, description="Largest distance of the executed tip from the container's axis while mixing.")
+    max_radius_m: float = Field(
+        ge=0, description="Largest distance of the executed tip from the container's axis while mixing.")
     waypoints: int = Field(ge=1)
     sim_time_s: float = Field(ge=0)
     wall_time_s: float = Field(ge=0)
@@ -460,8 +462,9 @@ class GraphQuery(BaseModel):
         tuple[str, ...],
         BeforeValidator(_views),
         WithJsonSchema({"type": "string", "pattern": f"^(({_VIEW_NAMES})(,({_VIEW_NAMES}))*)?$"}),
-    ] = Field("", validate_default=True, description="Comma-separated extra views: individuals, properties (classes are always shown; "
-                              "empty means classes only).")
+    ] = Field("", validate_default=True,
+              description="Comma-separated extra views: individuals, properties (classes are always shown; "
+                          "empty means classes only).")
 
 
 class SearchQuery(BaseModel):
@@ -800,8 +803,10 @@ def _what(node: dict[str, Any], defs: dict[str, Any], ctx: dict[str, Any]) -> st
         noun = "a whole number" if kind == "integer" else "a number"
         if kind == "integer" and "minimum" in low and "maximum" in high:
             return f"{noun} from {_number(low['minimum'])} to {_number(high['maximum'])}"
-        words = [f"above {_number(v)}" if k == "exclusiveMinimum" else f"at least {_number(v)}" for k, v in low.items()]
-        words += [f"below {_number(v)}" if k == "exclusiveMaximum" else f"at most {_number(v)}" for k, v in high.items()]
+        words = [f"above {_number(v)}" if k == "exclusiveMinimum" else f"at least {_number(v)}"
+                 for k, v in low.items()]
+        words += [f"below {_number(v)}" if k == "exclusiveMaximum" else f"at most {_number(v)}"
+                  for k, v in high.items()]
         return " ".join([noun, " and ".join(words)]).strip()
     if kind == "string":
         empty = node.get("minLength", 0) >= 1 or node.get("pattern") == NOT_BLANK

@@ -100,9 +100,8 @@ class SimulationJobs:
             job_id = secrets.token_urlsafe(16)
             folder = self.root / job_id
             folder.mkdir()
-            write_atomic(folder / "job.json", json.dumps(
-                {"inference": inference.model_dump(mode="json"), "settings": settings, "created": time.time()}, ensure_ascii=False
-            ).encode())
+            job = {"inference": inference.model_dump(mode="json"), "settings": settings, "created": time.time()}
+            write_atomic(folder / "job.json", json.dumps(job, ensure_ascii=False).encode())
             self._set(job_id, status="queued", progress=0.0)
             try:
                 future = self._pool.submit(
@@ -178,7 +177,9 @@ class SimulationJobs:
             if (folder / "result.json").exists():
                 self._set(folder.name, status="done", progress=1.0, error=None)
             else:
-                error = WorkerDiedError("The server running this simulation stopped before it finished.", exit_code=None)
+                error = WorkerDiedError(
+                    "The server running this simulation stopped before it finished.", exit_code=None
+                )
                 self._set(folder.name, status="failed", error=error.to_dict()["error"])
 
     # ---- running

@@ -92,7 +92,9 @@ class _Plan:
         try:
             self.trajectory = trajectories.plan_sequence(self.motions, **kwargs)
         except ValueError as exc:
-            raise InfeasibleMotionError(f"No trajectory can be planned: {exc}", motions=[m.name for m in self.motions]) from exc
+            raise InfeasibleMotionError(
+                f"No trajectory can be planned: {exc}", motions=[m.name for m in self.motions]
+            ) from exc
         self.phases: list[dict[str, Any]] = []
         self.executed = np.zeros((0, 3))
         self.snapshot_png = b""
@@ -112,7 +114,8 @@ class _Plan:
         scene = self.scene
         start, steps0, contacts0 = time.perf_counter(), scene.steps, scene.contact_steps
         self.report(self._done / self._total, name)
-        record = {"name": name, "ok": True, "wall_time_s": 0.0, "sim_time_s": 0.0, "contacts": 0, "task_tree_step": step}
+        record = {"name": name, "ok": True, "wall_time_s": 0.0, "sim_time_s": 0.0, "contacts": 0,
+                  "task_tree_step": step}
         try:
             yield
         except _Failure as exc:
@@ -134,7 +137,8 @@ class _Plan:
         self.scene = Scene(
             container=self.container_dims, tool=self.tool_dims, tool_name=self.tool.name,
             timestep=s.timestep, solver_iterations=s.solver_iterations,
-            robot_options={"ik_iterations": s.ik_iterations, "position_gain": s.position_gain, "velocity_gain": s.velocity_gain},
+            robot_options={"ik_iterations": s.ik_iterations, "position_gain": s.position_gain,
+                           "velocity_gain": s.velocity_gain},
         )
         try:
             self._steps()
@@ -225,7 +229,7 @@ class _Plan:
         return np.array(self.scene.client.multiplyTransforms([0, 0, 0], DOWN, self.tip_local.tolist(), [0, 0, 0, 1])[0])
 
     def _move(self, goal, *, tip: bool, what: str, tolerance: float | None = None) -> None:
-        """A straight, smoothly timed move of the tip or grasp point to goal; fails if it ends farther than tolerance."""
+        """A straight, smoothly timed move of the tip or grasp point to goal; fails if it ends beyond tolerance."""
         s = self.settings
         tolerance = s.reach_tolerance if tolerance is None else tolerance
         goal = np.asarray(goal, dtype=float)

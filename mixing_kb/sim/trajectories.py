@@ -167,7 +167,8 @@ class Trajectory:
             "density": self.density,
             "forced": self.forced,
             "motions": list(self.motions),
-            "radii": [{"motion": m, "upper": u, "lower": lo} for m, (u, lo) in zip(self.motions, self.radii)],
+            "radii": [{"motion": m, "upper": u, "lower": lo}
+                      for m, (u, lo) in zip(self.motions, self.radii, strict=True)],
             "segments": [{"name": s.name, "start": s.start, "stop": s.stop} for s in self.segments],
             "points": self.points.tolist(),
         }
@@ -188,7 +189,7 @@ class Trajectory:
     def to_csv(self) -> str:
         """One row per waypoint: x,y,z in metres (exact float text) and the segment's name."""
         rows = ["x,y,z,segment"]
-        for (x, y, z), label in zip(self.points.tolist(), self.labels()):
+        for (x, y, z), label in zip(self.points.tolist(), self.labels(), strict=True):
             rows.append(f"{x!r},{y!r},{z!r},{label}")
         return "\n".join(rows) + "\n"
 
@@ -242,7 +243,7 @@ def plan_sequence(
     points = [parts[0]]
     segments = [Segment(names[0], 0, len(parts[0]))]
     at = len(parts[0])
-    for name, part in zip(names[1:], parts[1:]):
+    for name, part in zip(names[1:], parts[1:], strict=True):
         # the transition's own end points are the motions' end points: only its inside is added
         bridge = _sample([_line(points[-1][-1], part[0])], step)[1:-1]
         segments.append(Segment(TRANSITION, at, at + len(bridge)))
@@ -483,7 +484,7 @@ def _sample(curves: Iterable[Curve], step: float) -> np.ndarray:
     if not pieces:
         return curves[0](np.zeros(1)) if curves else np.zeros((1, 3))
     vertices, owner, t0, t1 = [pieces[0](np.zeros(1))], [], [], []
-    for i, (curve, length) in enumerate(zip(pieces, lengths)):
+    for i, (curve, length) in enumerate(zip(pieces, lengths, strict=True)):
         t = np.linspace(0.0, 1.0, max(2, math.ceil(length * 1.05 / fine) + 1))
         vertices.append(curve(t[1:]))
         owner.append(np.full(len(t) - 1, i))
@@ -560,7 +561,8 @@ def _svg(traj: Trajectory, executed: np.ndarray | None) -> str:
     def xy(path: np.ndarray) -> str:
         return " ".join(f"{cx + x * scale:.2f},{cy - y * scale:.2f}" for x, y in _thin(path)[:, :2].tolist())
 
-    legend: list[tuple[str, str, str]] = [("#555555", "", f"container rim, {traj.container[0]:g} × {traj.container[1]:g} m")]
+    rim = f"container rim, {traj.container[0]:g} × {traj.container[1]:g} m"
+    legend: list[tuple[str, str, str]] = [("#555555", "", rim)]
     body = [
         f'<ellipse cx="{cx}" cy="{cy}" rx="{rim_x * scale:.2f}" ry="{rim_y * scale:.2f}" fill="#f6f3ec" '
         'stroke="#555555" stroke-width="2"/>',

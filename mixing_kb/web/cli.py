@@ -51,11 +51,13 @@ def _plan_options(*, objects_required: bool):
     """The options naming a task, its ingredients, the tool and the container, shared by infer and simulate."""
     options = [
         click.option("--task", required=True, help="The task or its verb: stir, mix, beat, whisk, fold."),
-        click.option("--ingredient", "ingredients", multiple=True, required=True, help="An ingredient; repeat for more."),
+        click.option("--ingredient", "ingredients", multiple=True, required=True,
+                     help="An ingredient; repeat for more."),
         click.option("--tool", required=objects_required, default=None, help="The tool, e.g. whisk."),
         click.option("--container", required=objects_required, default=None, help="The container, e.g. pot."),
         click.option("--tool-dimensions", nargs=3, type=float, default=None, help="x y z of the tool in metres."),
-        click.option("--container-dimensions", nargs=3, type=float, default=None, help="x y z of the container in metres."),
+        click.option("--container-dimensions", nargs=3, type=float, default=None,
+                     help="x y z of the container in metres."),
     ]
 
     def apply(command):
@@ -95,7 +97,7 @@ def infer_command(task, ingredients, tool, container, tool_dimensions, container
             if suggestions:
                 hint = "\nClosest: " + ", ".join(f"{s['label']} ({s['score']:.0f})" for s in suggestions)
             click.echo(f"Error ({exc.code}): {exc.message}{hint}", err=True)
-        raise SystemExit(2)
+        raise SystemExit(2) from None
     click.echo(json.dumps(result.model_dump(mode="json"), indent=2, ensure_ascii=False) if as_json else _format(result))
 
 
@@ -147,7 +149,7 @@ def simulate_command(task, ingredients, tool, container, tool_dimensions, contai
             click.echo(json.dumps(exc.to_dict(), indent=2, ensure_ascii=False))
         else:
             click.echo(f"Error ({exc.code}): {exc.message}", err=True)
-        raise SystemExit(1 if exc.status >= 500 else 2)
+        raise SystemExit(1 if exc.status >= 500 else 2) from None
     out = Path(out_dir)
     write_run(out, run.files())
     result = run.result
@@ -165,6 +167,7 @@ def simulate_command(task, ingredients, tool, container, tool_dimensions, contai
                f"over {m['waypoints']} waypoints")
     click.echo(f"Contacts     {m['tool_container_contacts']} steps with tool-container contact")
     click.echo(f"Max radius   {m['max_radius_m'] * 1000:.1f} mm from the container's axis")
-    click.echo(f"Time         {m['wall_time_s']:.2f} s wall, {m['sim_time_s']:.2f} s simulated ({m['realtime_factor']:.1f}x)")
+    click.echo(f"Time         {m['wall_time_s']:.2f} s wall, {m['sim_time_s']:.2f} s simulated "
+               f"({m['realtime_factor']:.1f}x)")
     for name in ("snapshot.png", "trajectory.svg", "result.json"):
         click.echo(f"Wrote        {out / name}")

@@ -50,4 +50,5 @@ def register_error_handlers(app: Flask) -> None:
         app.logger.exception("unexpected error")
         if not _is_api():
             return "Internal Server Error", 500
-        return jsonify({"error": {"code": "internal_error", "message": "The server failed on this request; it has been logged."}}), 500
+        message = "The server failed on this request; it has been logged."
+        return jsonify({"error": {"code": "internal_error", "message": message}}), 500

@@ -16,7 +16,9 @@ Model = TypeVar("Model", bound=BaseModel)
 
 def size(limit: int) -> str:
     """A byte count as people say it: 1 MB, 64 KB, 100 bytes."""
-    return f"{limit / 2**20:.3g} MB" if limit >= 2**20 else f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
+    if limit >= 2**20:
+        return f"{limit / 2**20:.3g} MB"
+    return f"{limit / 1024:.3g} KB" if limit >= 1024 else f"{limit} bytes"
 
 
 def _body_too_large(limit: int) -> UploadTooLargeError:

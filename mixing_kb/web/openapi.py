@@ -34,11 +34,13 @@ _NAMES = {model: name for name, model in COMPONENTS.items()}
 
 ONTOLOGY_ID = {"name": "id", "in": "path", "required": True, "schema": {"type": "string"},
                "description": "The ontology's id; the bundled one is mixing."}
-SIMULATION_ID = {"name": "id", "in": "path", "required": True, "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-]{22}$"},
+SIMULATION_ID = {"name": "id", "in": "path", "required": True,
+                 "schema": {"type": "string", "pattern": "^[A-Za-z0-9_-]{22}$"},
                  "description": "The simulation's id, from POST /api/simulations."}
 SIMULATION_FILE = {"name": "file", "in": "path", "required": True,
                    "schema": {"enum": ["snapshot.png", "trajectory.svg", "planned.csv", "executed.csv"]}}
-UPLOAD = {"multipart/form-data": {"schema": m.OntologyUpload, "encoding": {"file": {"contentType": "application/octet-stream"}}}}
+UPLOAD = {"multipart/form-data": {"schema": m.OntologyUpload,
+                                  "encoding": {"file": {"contentType": "application/octet-stream"}}}}
 FILES = {"image/png": {"schema": {"type": "string", "contentEncoding": "binary"}},
          "image/svg+xml": {"schema": {"type": "string"}}, "text/csv": {"schema": {"type": "string"}}}
 
@@ -61,7 +63,8 @@ class Operation:
 
 
 OPERATIONS = (
-    Operation("/api/infer", "post", "infer", "Infer the motions, parameters, action radii and task tree of a mixing task.",
+    Operation("/api/infer", "post", "infer",
+              "Infer the motions, parameters, action radii and task tree of a mixing task.",
               (200, "The inferred plan.", m.Inference), body=m.InferenceRequest, errors=(400, 413, 415, 422, 503)),
     Operation("/api/vocabulary", "get", "vocabulary",
               "The tasks, ingredients, tools, containers and motions the knowledge base knows.",
@@ -71,10 +74,10 @@ OPERATIONS = (
               "functional, Manchester, OBO).",
               (201, "The ontology was read and kept.", m.Ontology), body=UPLOAD, errors=(400, 413, 415, 422),
               location="The ontology's URL.",
-              description="The syntax is recognised by content first, file name second. owl:imports are listed, never "
-                          "fetched; external entities and DTDs, parameter entities, entity bombs and nesting over 64 "
-                          "levels are refused (422 unsafe_input). The id is unguessable; this client's session remembers "
-                          "it for the list."),
+              description="The syntax is recognised by content first, file name second. owl:imports are listed, "
+                          "never fetched; external entities and DTDs, parameter entities, entity bombs and nesting "
+                          "over 64 levels are refused (422 unsafe_input). The id is unguessable; this client's "
+                          "session remembers it for the list."),
     Operation("/api/ontologies", "get", "listOntologies",
               "The bundled mixing ontology, then the ontologies this client uploaded.",
               (200, "The ontologies, mixing first.", m.OntologyList)),
@@ -108,7 +111,8 @@ OPERATIONS = (
               "The predicates on a subject's outgoing edges (the subject may be a class or an expression node).",
               (200, "The predicates with how many objects each has.", m.Predicates), query=m.PredicatesQuery,
               parameters=(ONTOLOGY_ID,), errors=(400, 404)),
-    Operation("/api/ontologies/{id}/query/objects", "get", "queryObjects", "The nodes a subject reaches by a predicate.",
+    Operation("/api/ontologies/{id}/query/objects", "get", "queryObjects",
+              "The nodes a subject reaches by a predicate.",
               (200, "The objects.", m.Objects), query=m.ObjectsQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404)),
     Operation("/api/ontologies/{id}/query", "post", "queryViews",
               "Chosen triples into views: one for the class hierarchy, one per class expression, each with its "
