@@ -19,7 +19,8 @@ def data_path(*parts: str) -> Path:
     """A file under tests/data; a missing one is an error, never a skip."""
     path = DATA.joinpath(*parts)
     if not path.is_file():
-        raise FileNotFoundError(f"{path} is missing: tests/data/ holds every file the tests read (see tests/data/SOURCES.md)")
+        raise FileNotFoundError(
+            f"{path} is missing: tests/data/ holds every file the tests read (see tests/data/SOURCES.md)")
     return path
 
 
@@ -83,7 +84,8 @@ def live_server(tmp_path_factory):
     """The app on a loopback port for the whole session, with an instance folder of its own."""
     from chromium import serve
 
-    app = create_app({"ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path_factory.mktemp("live") / "instance")})
+    instance = tmp_path_factory.mktemp("live") / "instance"
+    app = create_app({"ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(instance)})
     with serve(app) as url:
         yield url
 
@@ -105,7 +107,7 @@ def browser():
 
 @pytest.fixture
 def page(browser, live_server, request):
-    """A new browser context (its own session cookie) on the live server; a JavaScript or console error fails the test."""
+    """A new browser context (its own session cookie) on the live server; a JavaScript or console error fails."""
     from playwright.sync_api import expect
 
     from chromium import HANG_GUARD_MS, VIEWPORT

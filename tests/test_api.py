@@ -21,7 +21,8 @@ def test_vocabulary_matches_its_schema(client, validate):
     types = {i["label"]: i["type"] for i in body["ingredients"]}
     assert types["cow milk"] == "LiquidIngredient"
     assert types["onion"] == "SolidIngredient"
-    assert {t["name"] for t in body["tasks"]} == {"MixingTask", "StirringTask", "BeatingTask", "WhiskingTask", "FoldingTask"}
+    tasks = {"MixingTask", "StirringTask", "BeatingTask", "WhiskingTask", "FoldingTask"}
+    assert {t["name"] for t in body["tasks"]} == tasks
     whisk = next(t for t in body["tools"] if t["name"] == "Whisk")
     assert whisk["dimensions"] == [0.11, 0.08, 0.31]
 

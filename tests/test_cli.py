@@ -11,7 +11,8 @@ from conftest import ROOT
 
 def test_readable_answer(app):
     result = app.test_cli_runner().invoke(args=[
-        "infer", "--task", "stir", "--ingredient", "milk", "--ingredient", "flour", "--tool", "whisk", "--container", "pot",
+        "infer", "--task", "stir", "--ingredient", "milk", "--ingredient", "flour",
+        "--tool", "whisk", "--container", "pot",
     ])
     assert result.exit_code == 0, result.output
     assert "WhirlstormMotion" in result.output
@@ -24,7 +25,8 @@ def test_json_answer_is_the_api_json(app, client):
         "infer", "--task", "beat", "--ingredient", "flour", "--tool", "wooden spoon", "--container", "pot", "--json",
     ])
     assert result.exit_code == 0
-    api = client.post("/api/infer", json={"task": "beat", "ingredients": ["flour"], "tool": "wooden spoon", "container": "pot"}).get_json()
+    body = {"task": "beat", "ingredients": ["flour"], "tool": "wooden spoon", "container": "pot"}
+    api = client.post("/api/infer", json=body).get_json()
     assert json.loads(result.output) == api
 
 

@@ -20,7 +20,8 @@ def _post(client, **body):
 
 @pytest.mark.parametrize("case", CASES["cases"], ids=_ids(CASES["cases"]))
 def test_acceptance_case(client, validate, case):
-    response = _post(client, task=case["task"], ingredients=case["ingredients"], tool=case["tool"], container=case["container"])
+    response = _post(client, task=case["task"], ingredients=case["ingredients"], tool=case["tool"],
+                     container=case["container"])
     assert response.status_code == 200, response.get_json()
     body = response.get_json()
     validate(body, "InferResponse")
@@ -32,7 +33,8 @@ def test_acceptance_case(client, validate, case):
 
 @pytest.mark.parametrize("case", CASES["solid_cases"], ids=_ids(CASES["solid_cases"]))
 def test_solid_case(client, validate, case):
-    response = _post(client, task=case["task"], ingredients=case["ingredients"], tool=case["tool"], container=case["container"])
+    response = _post(client, task=case["task"], ingredients=case["ingredients"], tool=case["tool"],
+                     container=case["container"])
     body = response.get_json()
     if case["expected"] == "no_rule":
         assert response.status_code == 422
@@ -96,21 +98,25 @@ def test_dimensions_without_a_named_container(client):
 
 
 def test_several_ingredients_of_one_type_give_that_type_once(client):
-    body = _post(client, task="stir", ingredients=["milk", "water", "oil"], tool="wooden spoon", container="pot").get_json()
+    body = _post(client, task="stir", ingredients=["milk", "water", "oil"], tool="wooden spoon",
+                 container="pot").get_json()
     assert body["signature"] == ["LiquidIngredient"]
     assert [m["name"] for m in body["motions"]] == ["CircularMotion"]
 
 
 def test_pancake_batter_uses_the_extension_rule(client):
-    body = _post(client, task="whisk", ingredients=["milk", "eggs", "flour", "sugar"], tool="whisk", container="salad bowl").get_json()
+    body = _post(client, task="whisk", ingredients=["milk", "eggs", "flour", "sugar"], tool="whisk",
+                 container="salad bowl").get_json()
     assert body["signature"] == ["LiquidIngredient", "PowderIngredient", "SemiLiquidIngredient"]
     assert body["rule"]["name"] == "WhiskLiquidPowderSemiLiquid"
     assert "Extension" in body["rule"]["comment"]
 
 
 def test_other_spellings_reach_the_same_answer(client):
-    a = _post(client, task="Stirred", ingredients=["Cow's milk", "Flowr"], tool="Wooden Spoon", container="cooking pot").get_json()
-    b = _post(client, task="stirring task", ingredients=["cow milk", "flour"], tool="WoodenSpoon", container="Pot").get_json()
+    a = _post(client, task="Stirred", ingredients=["Cow's milk", "Flowr"], tool="Wooden Spoon",
+              container="cooking pot").get_json()
+    b = _post(client, task="stirring task", ingredients=["cow milk", "flour"], tool="WoodenSpoon",
+              container="Pot").get_json()
     assert a["motions"] == b["motions"]
     assert a["ingredients"][1]["score"] < 100
 
@@ -167,5 +173,6 @@ def test_an_abstract_tool_without_default_size_needs_dimensions(client):
     response = _post(client, task="mix", ingredients=["milk"], tool="cutlery", container="pot")
     assert response.status_code == 422
     assert response.get_json()["error"]["code"] == "missing_dimensions"
-    ok = _post(client, task="mix", ingredients=["milk"], tool="cutlery", container="pot", tool_dimensions=[0.05, 0.03, 0.2])
+    ok = _post(client, task="mix", ingredients=["milk"], tool="cutlery", container="pot",
+               tool_dimensions=[0.05, 0.03, 0.2])
     assert ok.status_code == 200

@@ -84,10 +84,13 @@ def test_the_openapi_document_is_the_models_schema(openapi):
     assert request["additionalProperties"] is False and request["required"] == ["task", "ingredients"]
     assert request["properties"]["ingredients"]["maxItems"] == MAX_INGREDIENTS
     assert list(schemas["InferResponse"]["properties"]) == list(Inference.model_fields)
-    assert schemas["SimulationRequest"]["properties"]["settings"]["anyOf"][0] == {"$ref": "#/components/schemas/SimulationSettings"}
+    settings = schemas["SimulationRequest"]["properties"]["settings"]
+    assert settings["anyOf"][0] == {"$ref": "#/components/schemas/SimulationSettings"}
     infer = openapi["paths"]["/api/infer"]["post"]
-    assert infer["requestBody"]["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/InferRequest"}
-    assert request["examples"][0] == {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"}
+    assert infer["requestBody"]["content"]["application/json"]["schema"] == {
+        "$ref": "#/components/schemas/InferRequest"}
+    assert request["examples"][0] == {
+        "task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"}
 
 
 def test_the_openapi_document_is_valid_openapi_3_1(openapi):

@@ -32,9 +32,12 @@ CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance,
 EXAMPLES = int(os.environ.get("MIXING_FUZZ_EXAMPLES", "200"))
 SMALL = {
     "small.ttl": b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n@prefix : <http://x.org/o#> .\n"
-                 b"<http://x.org/o> a owl:Ontology . :A a owl:Class . :B a owl:Class ; <http://www.w3.org/2000/01/rdf-schema#subClassOf> :A .\n",
-    "small.obo": b"format-version: 1.2\nontology: food\n\n[Term]\nid: FOOD:1\nname: food\n\n[Term]\nid: FOOD:2\nname: milk\nis_a: FOOD:1\n",
-    "small.ofn": b"Prefix(:=<http://x.org/o#>)\nOntology(<http://x.org/o>\nDeclaration(Class(:A))\nSubClassOf(:A ObjectSomeValuesFrom(:p :B))\n)\n",
+                 b"<http://x.org/o> a owl:Ontology . :A a owl:Class . "
+                 b":B a owl:Class ; <http://www.w3.org/2000/01/rdf-schema#subClassOf> :A .\n",
+    "small.obo": b"format-version: 1.2\nontology: food\n\n[Term]\nid: FOOD:1\nname: food\n\n"
+                 b"[Term]\nid: FOOD:2\nname: milk\nis_a: FOOD:1\n",
+    "small.ofn": b"Prefix(:=<http://x.org/o#>)\nOntology(<http://x.org/o>\nDeclaration(Class(:A))\n"
+                 b"SubClassOf(:A ObjectSomeValuesFrom(:p :B))\n)\n",
 }
 
 schema = schemathesis.openapi.from_dict(openapi_document())
@@ -53,17 +56,20 @@ def _upload(client, name: str) -> str:
 def fuzzed(tmp_path_factory):
     """The app under test with small limits and one simulation queued at most, and real names and ids to aim at."""
     app = create_app({
-        "TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path_factory.mktemp("fuzz") / "instance"),
+        "TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY),
+        "INSTANCE_PATH": str(tmp_path_factory.mktemp("fuzz") / "instance"),
         "SPARQL_TIMEOUT_S": 2.0, "MAX_UPLOAD_BYTES": 256 * 1024, "SIM_MAX_QUEUED": 1, "SIM_TIMEOUT_S": 30.0,
     })
     client = app.test_client()
     builder = "/api/ontologies/mixing/query"
     for subject in client.get(f"{builder}/subjects").get_json()["subjects"]:
-        predicates = client.get(f"{builder}/predicates", query_string={"subject": subject["id"]}).get_json()["predicates"]
+        query = {"subject": subject["id"]}
+        predicates = client.get(f"{builder}/predicates", query_string=query).get_json()["predicates"]
         if predicates:
             break
     predicate = predicates[0]["predicate"]
-    objects = client.get(f"{builder}/objects", query_string={"subject": subject["id"], "predicate": predicate}).get_json()["objects"]
+    query = {"subject": subject["id"], "predicate": predicate}
+    objects = client.get(f"{builder}/objects", query_string=query).get_json()["objects"]
     REAL.update(
         vocabulary=client.get("/api/vocabulary").get_json(), uploaded=_upload(client, "small.ofn"),
         doomed=[_upload(client, "small.ttl") for _ in range(3)],  # for DELETE to find, once each

@@ -27,7 +27,8 @@ PAIRS = [(t, s) for t in TASKS for s in SIGNATURES]
 
 def _request(task, signature, index, reasoner):
     ingredients = [MEMBERS[t][index % 2] for t in signature]
-    return InferenceRequest.of(task=task, ingredients=ingredients, tool="wooden spoon", container="pot", reasoner=reasoner)
+    return InferenceRequest.of(task=task, ingredients=ingredients, tool="wooden spoon", container="pot",
+                               reasoner=reasoner)
 
 
 def _answer(engine, request):

@@ -86,7 +86,8 @@ def test_the_result_has_the_fields_of_the_api_spec_and_names_the_fixture(validat
     result = dict(run_of("CircularMotion", "pot").result, snapshot_url="/s.png", plot_url="/t.svg")
     validate(result, "SimulationResult")
     metrics = result["metrics"]
-    assert set(metrics) >= {"tracking_error_mm", "tool_container_contacts", "max_radius_m", "waypoints", "sim_time_s", "wall_time_s"}
+    assert set(metrics) >= {"tracking_error_mm", "tool_container_contacts", "max_radius_m", "waypoints",
+                            "sim_time_s", "wall_time_s"}
     assert metrics["sim_time_s"] > 0 and metrics["wall_time_s"] > 0
     assert "fixture" in result["setup"]["container_holder"] and "Panda" in result["setup"]["robot"]
 
@@ -188,7 +189,8 @@ def test_the_container_has_its_real_size(scene):
     centre, mid = list(scene.container.centre), TABLE_TOP + 0.05
     assert _ray_in(scene, scene.container.id, 0, mid, centre) == pytest.approx(0.31 / 2, abs=0.0006)
     assert _ray_in(scene, scene.container.id, 1, mid, centre) == pytest.approx(0.37 / 2, abs=0.0006)
-    top = scene.client.rayTest([centre[0] + 0.153, centre[1], TABLE_TOP + 0.5], [centre[0] + 0.153, centre[1], TABLE_TOP])[0]
+    x = centre[0] + 0.153
+    top = scene.client.rayTest([x, centre[1], TABLE_TOP + 0.5], [x, centre[1], TABLE_TOP])[0]
     assert top[3][2] == pytest.approx(TABLE_TOP + 0.11, abs=0.0005)
 
 

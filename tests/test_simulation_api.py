@@ -139,7 +139,8 @@ def test_bad_requests_are_4xx_and_start_nothing(app, client, validate, body, sta
 
 
 def test_an_infeasible_motion_says_why_with_the_numbers(client):
-    error = client.post("/api/simulations", json={**STIR, "tool": "whisk", "container": "pasta bowl"}).get_json()["error"]
+    body = {**STIR, "tool": "whisk", "container": "pasta bowl"}
+    error = client.post("/api/simulations", json=body).get_json()["error"]
     assert error["motion"] == "CircularMotion"
     assert error["action_radius"] == {"upper": -0.006, "lower": 0.0}
     assert "0.14" in error["message"] and "0.11" in error["message"]

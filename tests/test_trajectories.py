@@ -352,7 +352,8 @@ def test_a_forced_infeasible_motion_uses_its_nominal_radii_and_exceeds_the_upper
     (radii,) = traj.radii
     assert traj.forced and radii == pytest.approx((nominal, nominal), abs=1e-6)
     assert traj.max_radius() == pytest.approx(nominal) and traj.max_radius() > entry.action_radius.upper
-    assert T.plan_motion(case("CircularMotion", "fork", "pot")[0], container=(0.31, 0.37, 0.11), force=True).forced is False
+    fork_in_pot = case("CircularMotion", "fork", "pot")[0]
+    assert T.plan_motion(fork_in_pot, container=(0.31, 0.37, 0.11), force=True).forced is False
 
 
 def test_radii_come_from_the_tool_when_the_entry_has_none():
