@@ -7,18 +7,27 @@ from __future__ import annotations
 
 import json
 from datetime import datetime
-from functools import lru_cache
+from functools import cache
+from types import MappingProxyType
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, RootModel, Strict, StringConstraints, ValidationError
-from pydantic import ValidationInfo, WithJsonSchema, field_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    RootModel,
+    Strict,
+    StringConstraints,
+    ValidationError,
+    ValidationInfo,
+    WithJsonSchema,
+    field_validator,
+)
 from pydantic.json_schema import GenerateJsonSchema
-from pydantic_core import PydanticCustomError
+from pydantic_core import ErrorDetails, PydanticCustomError
 
 from .errors import RequestError
-from .ontologies.graph import VIEWS
-from .ontologies.loading import FORMATS
-from .ontologies.query_builder import MAX_TRIPLES
 
 MAX_NAME = 200
 MAX_INGREDIENTS = 50
@@ -28,6 +37,21 @@ MAX_QUERY_TEXT = 200
 MAX_DENSITY = 1000.0
 MAX_REPETITIONS = 10
 NOT_BLANK = r"\S"
+# The ontology modules import these from here, so that the schema loads none of their parsers.
+FORMATS = MappingProxyType({
+    "rdfxml": "RDF/XML",
+    "turtle": "Turtle",
+    "ntriples": "N-Triples",
+    "n3": "N3",
+    "jsonld": "JSON-LD",
+    "trig": "TriG",
+    "owlxml": "OWL/XML",
+    "ofn": "OWL functional syntax",
+    "omn": "Manchester syntax",
+    "obo": "OBO flat file format",
+})
+VIEWS = ("classes", "individuals", "properties")
+MAX_TRIPLES = 200
 
 Name = Annotated[str, Strict(), StringConstraints(min_length=1, max_length=MAX_NAME, pattern=NOT_BLANK)]
 Metre = Annotated[float, Strict(), Field(gt=0, le=MAX_DIMENSION_M, allow_inf_nan=False)]
@@ -68,12 +92,12 @@ class InferenceRequest(_Request):
     reasoner: Literal["fast", "hermit"] = "fast"
 
     @classmethod
-    def from_json(cls, data: Any) -> "InferenceRequest":
+    def from_json(cls, data: Any) -> InferenceRequest:
         """Validate a decoded JSON body; RequestError names the first thing wrong."""
         return parse(cls, data)
 
     @classmethod
-    def of(cls, **kwargs: Any) -> "InferenceRequest":
+    def of(cls, **kwargs: Any) -> InferenceRequest:
         """Build and validate from keyword arguments (lists or tuples alike); None means not given."""
         return parse(cls, {k: v for k, v in kwargs.items() if v is not None})
 
@@ -216,7 +240,8 @@ class SimulationSettings(_Request):
 
     model_config = ConfigDict(json_schema_extra={"examples": [{"force": True, "repetitions": 2}]})
 
-    force: Annotated[bool, Strict()] = Field(False, description="Run a motion the tool does not fit, to see the contacts.")
+    force: Annotated[bool, Strict()] = Field(
+        False, description="Run a motion the tool does not fit, to see the contacts.")
     density: Annotated[float, Strict(), Field(gt=0, le=MAX_DENSITY, allow_inf_nan=False)] | None = Field(
         None, description="Waypoints per metre of path (default 250).")
     repetitions: Annotated[int, Strict(), Field(ge=1, le=MAX_REPETITIONS)] | None = Field(
@@ -253,7 +278,8 @@ class SimulationMetrics(_Answer):
 
     tracking_error_mm: TrackingError
     tool_container_contacts: int = Field(ge=0, description="Simulation steps with contact between tool and container.")
-    max_radius_m: float = Field(ge=0, description="Largest distance of the executed tip from the container's axis while mixing.")
+    max_radius_m: float = Field(
+        ge=0, description="Largest distance of the executed tip from the container's axis while mixing.")
     waypoints: int = Field(ge=1)
     sim_time_s: float = Field(ge=0)
     wall_time_s: float = Field(ge=0)
@@ -436,8 +462,9 @@ class GraphQuery(BaseModel):
         tuple[str, ...],
         BeforeValidator(_views),
         WithJsonSchema({"type": "string", "pattern": f"^(({_VIEW_NAMES})(,({_VIEW_NAMES}))*)?$"}),
-    ] = Field("", validate_default=True, description="Comma-separated extra views: individuals, properties (classes are always shown; "
-                              "empty means classes only).")
+    ] = Field("", validate_default=True,
+              description="Comma-separated extra views: individuals, properties (classes are always shown; "
+                          "empty means classes only).")
 
 
 class SearchQuery(BaseModel):
@@ -727,7 +754,7 @@ class SchemaGenerator(GenerateJsonSchema):
         return value
 
 
-@lru_cache(maxsize=None)
+@cache
 def _schema(model: type[BaseModel]) -> dict[str, Any]:
     return model.model_json_schema(schema_generator=SchemaGenerator)
 
@@ -776,8 +803,10 @@ def _what(node: dict[str, Any], defs: dict[str, Any], ctx: dict[str, Any]) -> st
         noun = "a whole number" if kind == "integer" else "a number"
         if kind == "integer" and "minimum" in low and "maximum" in high:
             return f"{noun} from {_number(low['minimum'])} to {_number(high['maximum'])}"
-        words = [f"above {_number(v)}" if k == "exclusiveMinimum" else f"at least {_number(v)}" for k, v in low.items()]
-        words += [f"below {_number(v)}" if k == "exclusiveMaximum" else f"at most {_number(v)}" for k, v in high.items()]
+        words = [f"above {_number(v)}" if k == "exclusiveMinimum" else f"at least {_number(v)}"
+                 for k, v in low.items()]
+        words += [f"below {_number(v)}" if k == "exclusiveMaximum" else f"at most {_number(v)}"
+                  for k, v in high.items()]
         return " ".join([noun, " and ".join(words)]).strip()
     if kind == "string":
         empty = node.get("minLength", 0) >= 1 or node.get("pattern") == NOT_BLANK
@@ -799,16 +828,19 @@ def _what(node: dict[str, Any], defs: dict[str, Any], ctx: dict[str, Any]) -> st
     return "valid"
 
 
+_KINDS: dict[type, str] = {dict: "an object", list: "a list"}
+
+
 def _shown(value: Any) -> str:
     text = json.dumps(value, ensure_ascii=False, default=str)
     if len(text) <= 60:
         return text
     if isinstance(value, str):
         return f"a string of {len(value)} characters"
-    return {dict: "an object", list: "a list"}.get(type(value), text[:60] + "…")
+    return _KINDS.get(type(value), text[:60] + "…")
 
 
-def _request_error(model: type[BaseModel], error: dict[str, Any], at: tuple[str, ...], noun: str) -> RequestError:
+def _request_error(model: type[BaseModel], error: ErrorDetails, at: tuple[str, ...], noun: str) -> RequestError:
     schema = _schema(model)
     defs = schema.get("$defs", {})
     loc = tuple(error["loc"])
