@@ -139,6 +139,9 @@ class _Worker:
         self.generation = pool._generation
         self.ready = False
         self.tasks = 0
+        # the pool's close() and the worker's driving thread may both stop it, at the same moment
+        self._stopping = threading.Lock()
+        self._stopped = False
 
     def wait_ready(self, timeout_s: float) -> bool:
         if not self.ready:
@@ -153,14 +156,18 @@ class _Worker:
         return self.process.exitcode
 
     def stop(self, *, kill: bool = True) -> None:
-        """Kill the worker, or with kill=False let it finish by closing its pipe; wait for its end."""
-        if not kill:
-            self.conn.close()
+        """Kill the worker, or with kill=False let it finish by closing its pipe; wait for its end. Idempotent."""
+        with self._stopping:
+            if self._stopped:
+                return
+            self._stopped = True
+            if not kill:
+                self.conn.close()
+                self.process.join(5)
+            if self.process.is_alive():
+                self.process.kill()
             self.process.join(5)
-        if self.process.is_alive():
-            self.process.kill()
-        self.process.join(5)
-        self.conn.close()
+            self.conn.close()
 
 
 def _stop_all(workers: set) -> None:
