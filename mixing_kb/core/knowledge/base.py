@@ -44,6 +44,7 @@ class KnowledgeBase:
         self.graph = graph
         self.path = path
         self._subclass_closure: dict[URIRef, set[URIRef]] = {}
+        self._chains: dict[tuple[str, str], list[str]] = {}  # the graph does not change once read
         self._build()
 
     @classmethod
@@ -305,6 +306,11 @@ class KnowledgeBase:
 
     def subsumption_chain(self, iri: str, until: str) -> list[str]:
         """Labels from iri up to the class until, through named superclasses."""
+        if (iri, until) not in self._chains:
+            self._chains[iri, until] = self._chain(iri, until)
+        return list(self._chains[iri, until])
+
+    def _chain(self, iri: str, until: str) -> list[str]:
         node, target = URIRef(iri), URIRef(until)
         chain = [node]
         while chain[-1] != target:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from itertools import combinations
 from typing import Any, Protocol
 
@@ -63,8 +64,9 @@ class Rule:
     source: tuple[str, ...] = ()
     comment: str | None = None
 
-    @property
+    @cached_property
     def text(self) -> str:
+        """The rule in Protégé's syntax."""
         return " ^ ".join(map(str, self.body)) + " -> " + " ^ ".join(map(str, self.head))
 
     def to_dict(self) -> dict:
