@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import sys
 import threading
-import time
 
 import pytest
 from rdflib import URIRef
@@ -13,6 +12,7 @@ from rdflib import URIRef
 from mixing_kb.core.cache import Cache
 from mixing_kb.core.files import TEMPORARY_PREFIX, atomic_folder, write_atomic
 from mixing_kb.core.namespaces import MIX, OWL, local_name
+from probes import wait_until
 
 # ---- files
 
@@ -148,10 +148,8 @@ def test_get_or_build_builds_once_for_threads_asking_at_once():
     threads = [threading.Thread(target=lambda: results.append(cache.get_or_build("k", build))) for _ in range(5)]
     for t in threads:
         t.start()
-    deadline = time.monotonic() + 30
-    while not all(_inside(t, "get_or_build") for t in threads):  # all asking while the first build runs
-        assert time.monotonic() < deadline
-        time.sleep(0.005)
+    # all asking while the first build runs
+    wait_until(lambda: all(_inside(t, "get_or_build") for t in threads), "every thread asking for the key")
     release.set()
     for t in threads:
         t.join(30)

@@ -6,13 +6,13 @@ import multiprocessing
 import os
 import signal
 import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from mixing_kb.core.errors import QueryError
 from mixing_kb.core.workers import Died, QueueFull, TimedOut, WorkerPool, report
+from probes import wait_until
 
 # ---- tasks, run in the workers (importable by name, as "spawn" needs)
 
@@ -26,10 +26,8 @@ def _fail(message):
 
 
 def _wait_for(path, value=None):
-    """Block until path exists (the test's signal to go on); a hang guard ends it after a minute."""
-    deadline = time.monotonic() + 60
-    while not Path(path).exists() and time.monotonic() < deadline:
-        time.sleep(0.01)
+    """Block until path exists (the test's signal to go on)."""
+    wait_until(Path(path).exists, f"{path} appearing")
     return value
 
 
@@ -149,10 +147,7 @@ def test_a_worker_killed_while_idle_is_replaced_without_failing_the_next_task(po
     pool = pools(_echo)
     _, pid = pool.run((1,), timeout_s=30)
     os.kill(pid, signal.SIGKILL)
-    deadline = time.monotonic() + 30
-    while any(p.pid == pid for p in _alive_workers()):  # reaped once it is dead
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
+    wait_until(lambda: all(p.pid != pid for p in _alive_workers()), "the killed worker being reaped")
     value, new_pid = pool.run((2,), timeout_s=30)
     assert value == 2 and new_pid != pid
 
