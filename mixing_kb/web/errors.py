@@ -23,9 +23,14 @@ def register_error_handlers(app: Flask) -> None:
 
     @app.errorhandler(MixingError)
     def mixing_error(exc: MixingError):
-        if exc.status >= 500:
+        if exc.status >= 500 and exc.status != 503:
             app.logger.error("%s: %s", exc.code, exc.message)
-        return jsonify(exc.to_dict()), exc.status
+        response = jsonify(exc.to_dict())
+        response.status_code = exc.status
+        retry = exc.fields.get("retry_after_s")
+        if isinstance(retry, int | float):
+            response.headers["Retry-After"] = str(max(1, int(retry)))
+        return response
 
     @app.errorhandler(HTTPException)
     def http_error(exc: HTTPException):

@@ -1,0 +1,116 @@
+"""Admission control: how many expensive jobs of a kind run and wait in this process, and for how long.
+
+    >>> sparql = Admission("sparql", running=2, waiting=2, wait_s=5.0)
+    >>> with sparql.admit() as waited_s:     # BusyError at once when the queue is full, or after wait_s
+    ...     pass
+
+A job takes a slot of its own kind and, when the admission was made ``within`` a shared budget, a
+slot of that budget too, so that all expensive kinds together never hold every request thread and
+cheap requests always find one free. Waiting is first come, first served, and bounded by a deadline;
+past it, or with the queue full, the job is refused with BusyError (503, ``retry_after_s``) at once.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from .errors import BusyError
+
+__all__ = ["Admission"]
+
+
+class Admission:
+    """At most ``running`` jobs of one kind at once and ``waiting`` more queued, each for at most ``wait_s``."""
+
+    def __init__(
+        self,
+        kind: str,
+        *,
+        running: int,
+        waiting: int = 0,
+        wait_s: float = 0.0,
+        retry_after_s: float = 1.0,
+        within: Admission | None = None,
+    ) -> None:
+        if running < 1 or waiting < 0 or wait_s < 0:
+            raise ValueError("An admission needs running >= 1, waiting >= 0 and wait_s >= 0.")
+        self.kind = kind
+        self.running = running
+        self.waiting = waiting
+        self.wait_s = wait_s
+        self.retry_after_s = retry_after_s
+        self.within = within
+        self._lock = threading.Lock()
+        self._in_use = 0
+        self._queue: deque[threading.Event] = deque()
+
+    @property
+    def in_use(self) -> int:
+        """How many jobs hold a slot now."""
+        return self._in_use
+
+    @property
+    def queued(self) -> int:
+        """How many jobs wait for a slot now."""
+        return len(self._queue)
+
+    @contextmanager
+    def admit(self, *, wait_s: float | None = None) -> Iterator[float]:
+        """Hold a slot for the block, yielding the seconds waited; BusyError when none comes in time."""
+        started = time.monotonic()
+        deadline = started + (self.wait_s if wait_s is None else max(0.0, wait_s))
+        self._acquire(deadline)
+        try:
+            if self.within is not None:
+                self.within._acquire(deadline, kind=self.kind)
+        except BaseException:
+            self._release()
+            raise
+        try:
+            yield time.monotonic() - started
+        finally:
+            if self.within is not None:
+                self.within._release()
+            self._release()
+
+    def _acquire(self, deadline: float, *, kind: str | None = None) -> None:
+        with self._lock:
+            if self._in_use < self.running and not self._queue:
+                self._in_use += 1
+                return
+            if len(self._queue) >= self.waiting or deadline <= time.monotonic():
+                raise self._busy(kind, full=True)
+            turn = threading.Event()
+            self._queue.append(turn)
+        # a released slot passes straight to the first in the queue (set under the lock), so no one jumps it
+        if turn.wait(max(0.0, deadline - time.monotonic())):
+            return
+        with self._lock:
+            if turn.is_set():  # handed a slot just as the deadline passed: keep it
+                return
+            self._queue.remove(turn)
+        raise self._busy(kind, full=False)
+
+    def _release(self) -> None:
+        with self._lock:
+            if self._queue:
+                self._queue.popleft().set()  # the slot changes hands; _in_use stays the same
+            else:
+                self._in_use -= 1
+
+    def _busy(self, kind: str | None, *, full: bool) -> BusyError:
+        what = kind or self.kind
+        budget = f" (of {self.kind} work in all)" if kind and kind != self.kind else ""
+        if full:
+            why = f"{self.running} {what} jobs{budget} are running and {self.waiting} waiting already"
+        else:
+            why = f"no {what} slot{budget} came free within the wait limit"
+        return BusyError(
+            f"The server is busy: {why}; try again in {math.ceil(self.retry_after_s)} s.",
+            kind=what, retry_after_s=math.ceil(self.retry_after_s),
+        )
