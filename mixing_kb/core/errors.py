@@ -11,7 +11,7 @@
     ├── ReasonerError                the OWL reasoner failed on a request (500 reasoner_failed)
     │   └── ReasonerUnavailableError no Java runtime for HermiT (503 reasoner_unavailable)
     ├── KnowledgeBaseError           the ontology file cannot serve as a knowledge base (500 knowledge_base_invalid)
-    ├── BusyError                    too much expensive work already running or waiting (503 busy, with kind, retry_after_s)
+    ├── BusyError                    too much expensive work running or waiting (503 busy, with retry_after_s)
     ├── OntologyError                an uploaded ontology or a question about one
     │   ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
     │   ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
