@@ -2,7 +2,9 @@
 
     MixingError                      base; carries an HTTP-style status, a snake_case code and fields
     ├── RequestError                 the request itself is malformed (400 invalid_request)
-    │   └── InvalidJSONError         the body is not JSON at all (400 invalid_json)
+    │   ├── InvalidJSONError         the body is not JSON at all (400 invalid_json)
+    │   ├── RequestTimeoutError      headers or body slower than the server waits (408 request_timeout, with limit_s)
+    │   └── HeadersTooLargeError     request line and headers over the limit (431 headers_too_large, with limit_bytes)
     ├── NameResolutionError          a name was not resolved (422 unresolved_name)
     │   ├── UnknownNameError         nothing close enough (unknown_name, with suggestions)
     │   └── AmbiguousNameError       two things equally close (ambiguous_name, with suggestions)
@@ -43,6 +45,8 @@ __all__ = [
     "MixingError",
     "RequestError",
     "InvalidJSONError",
+    "RequestTimeoutError",
+    "HeadersTooLargeError",
     "NameResolutionError",
     "UnknownNameError",
     "AmbiguousNameError",
@@ -108,6 +112,20 @@ class InvalidJSONError(RequestError):
     """The body could not be decoded as JSON."""
 
     code = "invalid_json"
+
+
+class RequestTimeoutError(RequestError):
+    """The request's headers or body did not arrive in the time the server waits for them."""
+
+    status = 408
+    code = "request_timeout"
+
+
+class HeadersTooLargeError(RequestError):
+    """The request line and headers are larger than the server reads."""
+
+    status = 431
+    code = "headers_too_large"
 
 
 class NameResolutionError(MixingError):

@@ -1,4 +1,4 @@
-"""The mixing-kb console script: serve (gunicorn), infer, simulate and Flask's own commands."""
+"""The mixing-kb console script: serve (gunicorn, mixing_kb.web.server), infer, simulate and Flask's own commands."""
 
 from __future__ import annotations
 
@@ -13,23 +13,19 @@ __all__ = ["main", "serve_command"]
 @click.command("serve")
 @click.option("--host", default="127.0.0.1", show_default=True)
 @click.option("--port", default=5000, type=int, show_default=True)
-@click.option("--workers", default=2, type=int, show_default=True, help="gunicorn worker processes.")
-@click.option("--threads", default=4, type=int, show_default=True, help="Threads per worker.")
-def serve_command(host: str, port: int, workers: int, threads: int) -> None:
-    """Serve the app with gunicorn (gthread workers); MIXING_* variables configure it."""
-    from gunicorn.app.base import BaseApplication
+@click.option("--workers", default=2, type=int, show_default=True, help="gunicorn worker processes, one per core.")
+@click.option("--threads", default=8, type=int, show_default=True, help="Threads per worker.")
+@click.option("--header-timeout", type=float, default=None, metavar="SECONDS",
+              help="Time a request has to send its headers  [default: HEADER_TIMEOUT_S, 10].")
+@click.option("--body-timeout", type=float, default=None, metavar="SECONDS",
+              help="Time a request has to send its body, plus 1 s per BODY_MIN_BYTES_S  [default: BODY_TIMEOUT_S, 10].")
+def serve_command(host: str, port: int, workers: int, threads: int,
+                  header_timeout: float | None, body_timeout: float | None) -> None:
+    """Serve the app with gunicorn, each request read whole before a thread runs it; MIXING_* variables configure it."""
+    from .server import serve
 
-    class _Server(BaseApplication):
-        def load_config(self) -> None:
-            self.cfg.set("bind", f"{host}:{port}")
-            self.cfg.set("workers", workers)
-            self.cfg.set("worker_class", "gthread")
-            self.cfg.set("threads", threads)
-
-        def load(self):
-            return create_app()
-
-    _Server().run()
+    serve(create_app, host=host, port=port, workers=workers, threads=threads,
+          header_timeout_s=header_timeout, body_timeout_s=body_timeout)
 
 
 def main() -> None:
