@@ -180,7 +180,8 @@ class _Incoming:
         expects = [value for name, value in request.headers if name == "EXPECT"]
         request.headers = [(name, value) for name, value in request.headers if name != "EXPECT"]
         self.expects_continue = any(v.lower() == "100-continue" for v in expects) and self.length != 0
-        self.body = tempfile.SpooledTemporaryFile(max_size=self.limits.memory_bytes)
+        if self.length != 0:
+            self.body = tempfile.SpooledTemporaryFile(max_size=self.limits.memory_bytes)
         return True
 
     def _write(self, data: bytes) -> None:
@@ -203,8 +204,10 @@ class _Incoming:
     def complete(self) -> Request:
         """The parsed request, reading its body from the spooled file."""
         assert self.request is not None
-        self.body.seek(0)
-        chunks: Iterator[bytes] = iter(partial(self.body.read, 64 * 1024), b"")
+        chunks: Iterator[bytes] = iter(())
+        if self.body is not None:
+            self.body.seek(0)
+            chunks = iter(partial(self.body.read, 64 * 1024), b"")
         self.request.body = Body(LengthReader(IterUnreader(chunks), self.received))
         return self.request
 
