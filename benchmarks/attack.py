@@ -201,12 +201,12 @@ class Probe:
         self._stop.set()
         self._thread.join(timeout=60)
 
-    def p(self, q: float) -> float:
-        if not self.latencies:
-            return float("inf")
-        if len(self.latencies) == 1:
-            return self.latencies[0]
-        return statistics.quantiles(self.latencies, n=100, method="inclusive")[q - 1]
+    def p(self, q: int, since: int = 0) -> float:
+        """The q-th percentile latency in ms, of the answers from the since-th on."""
+        latencies = self.latencies[since:]
+        if len(latencies) < 2:
+            return latencies[0] if latencies else float("inf")
+        return statistics.quantiles(latencies, n=100, method="inclusive")[q - 1]
 
     def summary(self) -> str:
         failed = sum(self.failures.values())
@@ -219,6 +219,7 @@ class Probe:
 class Outcome:
     """What one case saw: status codes per kind of request, problems found on the way, notes to print."""
 
+    probe: Probe
     statuses: dict[str, Counter[str]] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
@@ -451,6 +452,11 @@ def case_slow_clients(server: Server, out: Outcome, args) -> None:
 
     dripper = threading.Thread(target=drip, daemon=True)
     dripper.start()
+    mark = len(out.probe.latencies)
+    time.sleep(args.slow_seconds / 3)  # the slow clients alone for a while, then HermiT beside them
+    alone = len(out.probe.latencies) - mark
+    out.notes.append(f"probe while only the slow clients ran: {alone} answered, p50 {out.probe.p(50, mark):.1f} ms, "
+                     f"p99 {out.probe.p(99, mark):.1f} ms")
     hermit = {"task": "beat", "ingredients": ["eggs"], "tool": "fork", "container": "small bowl", "reasoner": "hermit"}
 
     def reason(_: int) -> None:
@@ -477,9 +483,9 @@ CASES = [
 
 def run(server: Server, title: str, case, args) -> bool:
     print(f"== case {title}", flush=True)
-    out = Outcome()
     start = time.perf_counter()
     with Probe(server.client) as probe:
+        out = Outcome(probe)
         case(server, out, args)
     seconds = time.perf_counter() - start
     for kind, counts in out.statuses.items():
