@@ -2,7 +2,9 @@
 
     MixingError                      base; carries an HTTP-style status, a snake_case code and fields
     ├── RequestError                 the request itself is malformed (400 invalid_request)
-    │   └── InvalidJSONError         the body is not JSON at all (400 invalid_json)
+    │   ├── InvalidJSONError         the body is not JSON at all (400 invalid_json)
+    │   └── UnsupportedMediaTypeError a JSON write not sent as application/json (415 unsupported_media_type)
+    ├── CrossSiteError               a write from a page of another site (403 cross_site)
     ├── NameResolutionError          a name was not resolved (422 unresolved_name)
     │   ├── UnknownNameError         nothing close enough (unknown_name, with suggestions)
     │   └── AmbiguousNameError       two things equally close (ambiguous_name, with suggestions)
@@ -12,6 +14,7 @@
     │   └── ReasonerUnavailableError no Java runtime for HermiT (503 reasoner_unavailable)
     ├── KnowledgeBaseError           the ontology file cannot serve as a knowledge base (500 knowledge_base_invalid)
     ├── BusyError                    too much expensive work running or waiting (503 busy, with retry_after_s)
+    ├── StorageError                 the server cannot write its files: read-only, full (507 storage_unavailable)
     ├── OntologyError                an uploaded ontology or a question about one
     │   ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
     │   ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
@@ -19,6 +22,7 @@
     │   ├── UploadTooLargeError      over the configured size (413 too_large)
     │   ├── OntologyNotFoundError    no ontology with that id (404 ontology_not_found)
     │   ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
+    │   ├── NotOwnerError            deleting an upload of another session (403 not_owner)
     │   ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
     │   ├── QueryRefusedError        updates, SERVICE, anything not read-only (400 query_refused)
     │   ├── QueryTimeoutError        a query that ran past its time limit (422 query_timeout)
@@ -43,6 +47,8 @@ __all__ = [
     "MixingError",
     "RequestError",
     "InvalidJSONError",
+    "UnsupportedMediaTypeError",
+    "CrossSiteError",
     "NameResolutionError",
     "UnknownNameError",
     "AmbiguousNameError",
@@ -52,6 +58,7 @@ __all__ = [
     "ReasonerUnavailableError",
     "KnowledgeBaseError",
     "BusyError",
+    "StorageError",
     "OntologyError",
     "UnsupportedFormatError",
     "OntologyParseError",
@@ -59,6 +66,7 @@ __all__ = [
     "UploadTooLargeError",
     "OntologyNotFoundError",
     "OntologyLockedError",
+    "NotOwnerError",
     "QueryError",
     "QueryRefusedError",
     "QueryTimeoutError",
@@ -108,6 +116,20 @@ class InvalidJSONError(RequestError):
     """The body could not be decoded as JSON."""
 
     code = "invalid_json"
+
+
+class UnsupportedMediaTypeError(RequestError):
+    """A write with a JSON body that does not say Content-Type: application/json."""
+
+    status = 415
+    code = "unsupported_media_type"
+
+
+class CrossSiteError(MixingError):
+    """A write sent by a page of another site, refused before it runs."""
+
+    status = 403
+    code = "cross_site"
 
 
 class NameResolutionError(MixingError):
@@ -171,6 +193,13 @@ class BusyError(MixingError):
     code = "busy"
 
 
+class StorageError(MixingError):
+    """The server cannot write its files: a read-only or full disk, a quota, missing permissions."""
+
+    status = 507
+    code = "storage_unavailable"
+
+
 class OntologyError(MixingError):
     """Base of the errors about uploaded ontologies and queries on them."""
 
@@ -218,6 +247,13 @@ class OntologyLockedError(OntologyError):
 
     status = 409
     code = "ontology_locked"
+
+
+class NotOwnerError(OntologyError):
+    """An upload can be deleted only by the session that uploaded it."""
+
+    status = 403
+    code = "not_owner"
 
 
 class QueryError(OntologyError):

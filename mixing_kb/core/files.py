@@ -5,23 +5,50 @@
     >>> with atomic_folder(root / "new") as tmp:           # a folder filled, then renamed into place
     ...     write_atomic(tmp / "a", b"...")
 
-Temporaries are named ``.tmp-*`` beside their target, so that one glob finds what a crash left.
+Temporaries are named ``.tmp-*`` beside their target, so that one glob finds what a crash left. A disk that
+refuses the write (read-only, full, over quota, no permission, a file over the size limit) raises StorageError;
+the old version stays and no temporary is left.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
 import shutil
 import tempfile
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["TEMPORARY_PREFIX", "write_atomic", "atomic_folder", "sync_folder"]
+from .errors import StorageError
+
+__all__ = ["TEMPORARY_PREFIX", "write_atomic", "atomic_folder", "sync_folder", "storage_errors"]
 
 TEMPORARY_PREFIX = ".tmp-"
+# The ways a disk refuses a write, as the server's message says them; any other OSError is a bug to see.
+_REFUSED = {
+    errno.EROFS: "its folder is on a read-only file system",
+    errno.ENOSPC: "the disk is full",
+    errno.EDQUOT: "its disk quota is used up",
+    errno.EACCES: "it has no permission to write in its folder",
+    errno.EPERM: "it has no permission to write in its folder",
+    errno.EFBIG: "a file would be larger than it is allowed to write",
+}
+
+
+@contextmanager
+def storage_errors() -> Iterator[None]:
+    """Inside the block, an OSError by which the disk refuses a write becomes StorageError; others pass."""
+    try:
+        yield
+    except OSError as exc:
+        reason = _REFUSED.get(exc.errno) if exc.errno is not None else None
+        if reason is None:
+            raise
+        raise StorageError(f"The server cannot write its files: {reason}.", reason=errno.errorcode[exc.errno]) \
+            from exc
 
 
 def write_atomic(
@@ -37,23 +64,25 @@ def write_atomic(
     as it is and FileExistsError raised, so that processes racing to make one file all read the same.
     """
     path = Path(path)
-    tmp, fd = _temporary(path, mode)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            if callable(content):
-                content(f)
+    with storage_errors():
+        tmp, fd = _temporary(path, mode)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                if callable(content):
+                    content(f)
+                else:
+                    f.write(content)
+                f.flush()
+                os.fsync(f.fileno())
+            if exclusive:
+                os.link(tmp, path)  # unlike a rename, fails when path exists
+                tmp.unlink()
             else:
-                f.write(content)
-            f.flush()
-            os.fsync(f.fileno())
-        if exclusive:
-            os.link(tmp, path)  # unlike a rename, fails when path exists
-            tmp.unlink()
-        else:
-            os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+                os.replace(tmp, path)
+        except BaseException:
+            with suppress(OSError):  # the write's own error is the one to raise
+                tmp.unlink(missing_ok=True)
+            raise
     sync_folder(path.parent)
 
 
@@ -61,11 +90,13 @@ def write_atomic(
 def atomic_folder(path: str | os.PathLike) -> Iterator[Path]:
     """A temporary folder beside path to fill; renamed to path if the block succeeds, removed if not."""
     path = Path(path)
-    tmp = Path(tempfile.mkdtemp(prefix=TEMPORARY_PREFIX, dir=path.parent))
+    with storage_errors():
+        tmp = Path(tempfile.mkdtemp(prefix=TEMPORARY_PREFIX, dir=path.parent))
     try:
         yield tmp
         sync_folder(tmp)
-        os.rename(tmp, path)
+        with storage_errors():
+            os.rename(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

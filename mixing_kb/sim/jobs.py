@@ -28,7 +28,7 @@ from mixing_kb.core.errors import (
     SimulationTimeoutError,
     WorkerDiedError,
 )
-from mixing_kb.core.files import write_atomic
+from mixing_kb.core.files import storage_errors, write_atomic
 from mixing_kb.core.models import Inference
 from mixing_kb.core.workers import Died, QueueFull, TimedOut, WorkerPool, report
 
@@ -99,10 +99,15 @@ class SimulationJobs:
         with self._lock:
             job_id = secrets.token_urlsafe(16)
             folder = self.root / job_id
-            folder.mkdir()
             job = {"inference": inference.model_dump(mode="json"), "settings": settings, "created": time.time()}
-            write_atomic(folder / "job.json", json.dumps(job, ensure_ascii=False).encode())
-            self._set(job_id, status="queued", progress=0.0)
+            try:
+                with storage_errors():
+                    folder.mkdir()
+                write_atomic(folder / "job.json", json.dumps(job, ensure_ascii=False).encode())
+                self._set(job_id, status="queued", progress=0.0)
+            except BaseException:
+                shutil.rmtree(folder, ignore_errors=True)  # no job without its status: nothing half made is kept
+                raise
             try:
                 future = self._pool.submit(
                     (str(folder),), timeout_s=self.timeout_s,

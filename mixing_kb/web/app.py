@@ -17,7 +17,7 @@ from mixing_kb.core.ontologies.sparql import SparqlRunner
 from mixing_kb.core.ontologies.store import OntologyStore
 from mixing_kb.sim.jobs import SimulationJobs
 
-from . import inference, ontologies, openapi, pages, simulations, sparql
+from . import inference, ontologies, openapi, pages, security, simulations, sparql
 from .cli import infer_command, simulate_command
 from .errors import register_error_handlers
 
@@ -72,6 +72,7 @@ def create_app(test_config: dict | None = None) -> Flask:
         max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],
     )
     register_error_handlers(app)
+    security.init_app(app)
     for blueprint in (pages.bp, inference.bp, ontologies.bp, sparql.bp, simulations.bp, openapi.bp):
         app.register_blueprint(blueprint)
     app.cli.add_command(infer_command)

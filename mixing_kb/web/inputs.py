@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import re
 from typing import Any, TypeVar
 
 from flask import current_app, request
@@ -12,6 +14,9 @@ from ..core.errors import InvalidJSONError, RequestError, UploadTooLargeError
 from ..core.models import parse
 
 Model = TypeVar("Model", bound=BaseModel)
+# Far beyond any number a request here needs, and far below where reading one costs anything.
+MAX_DIGITS = 100
+_SURROGATE = re.compile("[\ud800-\udfff]")  # json.loads joins a pair into one character: what is left is alone
 
 
 def size(limit: int) -> str:
@@ -38,7 +43,7 @@ def json_body() -> Any:
     if not raw.strip():
         raise RequestError("The request body is empty; send a JSON object.")
     try:
-        return json.loads(raw)
+        value = json.loads(raw, parse_int=_integer, parse_float=_decimal, parse_constant=_constant)
     except UnicodeDecodeError as exc:
         raise InvalidJSONError("The request body is not UTF-8 text.") from exc
     except json.JSONDecodeError as exc:
@@ -47,6 +52,58 @@ def json_body() -> Any:
         ) from exc
     except RecursionError as exc:
         raise InvalidJSONError("The request body nests too deeply to be read.") from exc
+    except ValueError as exc:  # whatever else the decoder cannot turn into a Python value
+        raise InvalidJSONError("The request body holds a value that cannot be read.") from exc
+    where = _surrogate(value)
+    if where is not None:
+        raise InvalidJSONError(
+            f"The request body holds a lone surrogate (an escape such as \\ud800 that is half of a pair) {where}; "
+            "JSON text must be Unicode."
+        )
+    return value
+
+
+def _integer(text: str) -> int:
+    if len(text) > MAX_DIGITS:
+        raise InvalidJSONError(
+            f"The request body holds a number of {len(text)} digits ({text[:12]}…); "
+            f"numbers here have at most {MAX_DIGITS} digits."
+        )
+    return int(text)
+
+
+def _decimal(text: str) -> float:
+    number = float(text)
+    if len(text) > 4 * MAX_DIGITS or not math.isfinite(number):
+        shown = text if len(text) <= 24 else text[:12] + "…"
+        raise InvalidJSONError(f"The request body holds the number {shown}, too large to read as a number.")
+    return number
+
+
+def _constant(text: str) -> None:
+    raise InvalidJSONError(f"The request body holds {text}, which is not JSON; numbers must be finite.")
+
+
+def _surrogate(value: Any) -> str | None:
+    """Where the first string (a key or a value) holding a lone surrogate is, in words; None if there is none."""
+    stack: list[tuple[Any, str]] = [(value, "")]
+    while stack:
+        item, path = stack.pop()
+        if isinstance(item, str):
+            if _SURROGATE.search(item):
+                return f"in the value at {path}" if path else "as the whole body"
+        elif isinstance(item, list):
+            stack.extend((v, f"{path}[{i}]") for i, v in reversed(list(enumerate(item))))
+        elif isinstance(item, dict):
+            for key, v in reversed(list(item.items())):
+                if _SURROGATE.search(key):
+                    return f"in a key of the object at {path}" if path else "in a key of the body's object"
+                stack.append((v, f"{path}.{_shown_key(key)}" if path else _shown_key(key)))
+    return None
+
+
+def _shown_key(key: str) -> str:
+    return key if key.isidentifier() and len(key) <= 40 else json.dumps(key[:40])
 
 
 def body(model: type[Model], **context: Any) -> Model:

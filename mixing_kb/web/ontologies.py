@@ -5,9 +5,11 @@ from __future__ import annotations
 from flask import Blueprint, current_app, jsonify, request, session, url_for
 from werkzeug.exceptions import RequestEntityTooLarge
 
-from ..core.errors import RequestError, UploadTooLargeError
+from ..core.errors import NotOwnerError, RequestError, UploadTooLargeError
 from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
+from ..core.ontologies.store import BUNDLED_ID
 from .inputs import body, query, size
+from .security import form_upload
 
 bp = Blueprint("ontologies", __name__, url_prefix="/api/ontologies")
 
@@ -44,6 +46,7 @@ def _too_large(*, parsing: bool = False) -> UploadTooLargeError:
 
 
 @bp.post("")
+@form_upload
 def upload_ontology():
     try:
         upload = request.files.get("file")
@@ -80,6 +83,8 @@ def get_ontology(ontology_id: str):
 
 @bp.delete("/<ontology_id>")
 def delete_ontology(ontology_id: str):
+    if _store().get(ontology_id).id != BUNDLED_ID and ontology_id not in _own_ids():
+        raise NotOwnerError("Only the session that uploaded an ontology can delete it.", id=ontology_id)
     _store().delete(ontology_id)
     current_app.extensions["ontology_explorer"].forget(ontology_id)
     if ontology_id in _own_ids():

@@ -29,7 +29,7 @@ import pyoxigraph as ox
 
 from ..cache import Cache
 from ..errors import OntologyLockedError, OntologyNotFoundError
-from ..files import TEMPORARY_PREFIX, atomic_folder, sync_folder, write_atomic
+from ..files import TEMPORARY_PREFIX, atomic_folder, storage_errors, sync_folder, write_atomic
 from ..knowledge.base import DEFAULT_ONTOLOGY
 from ..namespaces import OWL, RDF, RDFS, SWRL, XSD
 from .loading import Loaded, load_bytes
@@ -197,7 +197,8 @@ class OntologyStore:
         folder = self._folder(id)
         doomed = self.root / f"{_TMP}deleted-{id}-{secrets.token_hex(4)}"
         try:
-            os.rename(folder, doomed)  # out of the listing in one step, then removed at leisure
+            with storage_errors():  # a disk that refuses the rename keeps the upload whole
+                os.rename(folder, doomed)  # out of the listing in one step, then removed at leisure
         except FileNotFoundError:
             raise _not_found(id) from None
         sync_folder(self.root)
@@ -231,7 +232,8 @@ class OntologyStore:
             loaded = load_bytes(source, filename=self.bundled.name)
             created = _iso(datetime.fromtimestamp(info.st_mtime, UTC))
             meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created) | {"source_sha256": digest}
-            folder.mkdir(exist_ok=True)
+            with storage_errors():
+                folder.mkdir(exist_ok=True)
             _write_ntriples(folder / "data.nt", loaded.triples)
             write_atomic(folder / "meta.json", _json_bytes(meta))
         record = Record._from_meta(meta)
