@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import io
+
 import pytest
+
+from probes import run_restricted
 
 
 def test_openapi_describes_the_endpoints(client):
@@ -62,7 +66,17 @@ BAD = [
     ('{"task": "stir", "ingredients": ["milk"], "extra": 1}', "invalid_request"),
     ('{"task": "' + "x" * 500 + '", "ingredients": ["milk"]}', "invalid_request"),
     ('{"task": "stir", "ingredients": [' + ",".join(['"milk"'] * 51) + "]}", "invalid_request"),
-    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [1e400, 1, 1]}', "invalid_request"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [1e400, 1, 1]}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [NaN, 1, 1]}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [-Infinity, 1, 1]}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [' + "1" * 5000 + ", 1, 1]}", "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool_dimensions": [1.' + "5" * 5000 + ", 1, 1]}", "invalid_json"),
+    ('{"task": "stir", "ingredients": [' + "[" * 5000 + "]" * 5000 + "]}", "invalid_json"),
+    ('{"task": "\\ud800", "ingredients": ["milk"]}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk", "\\udfff"]}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "\\udbff": 1}', "invalid_json"),
+    ('{"task": "stir", "ingredients": ["milk"], "tool": "\\ude00\\ud83d"}', "invalid_json"),
+    ('"\\ud800"', "invalid_json"),
 ]
 
 
@@ -76,15 +90,40 @@ def test_bad_requests_get_a_clear_400(client, validate, body, code):
     assert payload["error"]["message"].endswith(".") or payload["error"]["message"]
 
 
+@pytest.mark.parametrize("body, where", [
+    ('{"task": "\\ud800", "ingredients": ["milk"]}', "at task"),
+    ('{"task": "stir", "ingredients": ["milk", "x\\udc00y"]}', "at ingredients[1]"),
+    ('{"task": "stir", "ingredients": ["milk"], "settings": {"\\ud800": 1}}', "in a key of the object at settings"),
+    ('{"\\ud800": 1}', "in a key of the body's object"),
+])
+def test_a_lone_surrogate_is_invalid_json_saying_where(client, body, where):
+    response = client.post("/api/infer", data=body, content_type="application/json")
+    assert response.status_code == 400
+    error = response.get_json()["error"]
+    assert error["code"] == "invalid_json"
+    assert "surrogate" in error["message"] and where in error["message"]
+
+
+def test_a_surrogate_pair_is_one_character_and_no_error(client):
+    body = '{"task": "stir", "ingredients": ["milk", "\\ud83e\\udd5b"]}'  # 🥛, escaped as JSON does
+    response = client.post("/api/infer", data=body, content_type="application/json")
+    assert response.status_code == 422
+    assert response.get_json()["error"]["input"] == "\N{GLASS OF MILK}"
+
+
 def test_an_empty_body_is_a_clear_400(client):
-    response = client.post("/api/infer")
+    response = client.post("/api/infer", content_type="application/json")
     assert response.status_code == 400
     assert "empty" in response.get_json()["error"]["message"]
 
 
-def test_a_body_without_json_content_type_is_still_read(client):
+def test_a_body_without_json_content_type_is_415(client):
     response = client.post("/api/infer", data='{"task": "stir", "ingredients": ["milk"]}', content_type="text/plain")
-    assert response.status_code == 200
+    assert response.status_code == 415
+    assert response.get_json()["error"]["code"] == "unsupported_media_type"
+    charset = client.post("/api/infer", data='{"task": "stir", "ingredients": ["milk"]}',
+                          content_type="application/json; charset=utf-8")
+    assert charset.status_code == 200
 
 
 @pytest.mark.parametrize(
@@ -151,3 +190,77 @@ def test_vendor_serves_the_npm_package_and_nothing_else(client):
     assert response.status_code == 200 and b"vis" in response.data[:2000]
     assert client.get("/vendor/left-pad/index.js").status_code == 404
     assert client.get("/vendor/vis-network/../../app.py").status_code == 404
+
+
+# ---- a disk that refuses writes: 507 storage_unavailable, nothing half written, nothing lost
+
+STIR = {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon", "container": "salad bowl"}
+TURTLE = b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n<http://x.org/o> a owl:Ontology .\n"
+WRITES = """
+import io
+from app import create_app
+from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": ARGS["instance"]})
+client = app.test_client()
+client.set_cookie("session", ARGS["cookie"])
+data = ARGS["turtle"].encode() + b"#" * ARGS["padding"] + b"\\n"
+answers = {
+    "upload": client.post("/api/ontologies", data={"file": (io.BytesIO(data), "o.ttl")}),
+    "simulate": client.post("/api/simulations", json=ARGS["stir"]),
+    "delete": client.delete("/api/ontologies/" + ARGS["kept"]),
+    "read": client.get("/api/ontologies/" + ARGS["kept"]),
+}
+app.extensions["simulation_jobs"].close()
+app.extensions["sparql_runner"].close()
+print(json.dumps({k: [r.status_code, r.get_json()] for k, r in answers.items()}))
+"""
+
+
+def _instance_with_an_upload(instance):
+    from app import create_app
+    from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+
+    app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(instance)})
+    client = app.test_client()
+    made = client.post("/api/ontologies", data={"file": (io.BytesIO(TURTLE), "kept.ttl")})
+    assert made.status_code == 201
+    app.extensions["simulation_jobs"].close()
+    app.extensions["sparql_runner"].close()
+    return made.get_json()["id"], client.get_cookie("session").value
+
+
+def _files(folder) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() if p.is_file() else b"" for p in sorted(folder.rglob("*"))}
+
+
+def test_a_read_only_instance_answers_507_and_keeps_everything(tmp_path):
+    instance = tmp_path / "instance"
+    kept, cookie = _instance_with_an_upload(instance)
+    before = _files(instance)
+    args = {"instance": str(instance), "cookie": cookie, "kept": kept, "stir": STIR, "turtle": TURTLE.decode(),
+            "padding": 0}
+    answers = run_restricted(WRITES, args, read_only=str(instance))
+    for name in ("upload", "simulate", "delete"):
+        status, body = answers[name]
+        assert status == 507, (name, body)
+        assert body["error"]["code"] == "storage_unavailable" and body["error"]["reason"] == "EROFS"
+        assert "cannot write" in body["error"]["message"]
+    assert answers["read"][0] == 200 and answers["read"][1]["id"] == kept  # reading goes on
+    assert _files(instance) == before  # no job folder, no temporary, the upload whole
+
+
+def test_a_full_disk_answers_507_to_an_upload_and_leaves_nothing(tmp_path):
+    instance = tmp_path / "instance"
+    kept, cookie = _instance_with_an_upload(instance)
+    before = _files(instance)
+    args = {"instance": str(instance), "cookie": cookie, "kept": "no-such-id-0123456789ab", "stir": STIR,
+            "turtle": TURTLE.decode(), "padding": 200_000}
+    # the kernel refuses to grow any file of the server's process past 64 KB: a real EFBIG, as a full disk does
+    answers = run_restricted(WRITES, args, max_file_bytes=64 * 1024)
+    status, body = answers["upload"]
+    assert status == 507 and body["error"]["code"] == "storage_unavailable" and body["error"]["reason"] == "EFBIG"
+    assert answers["delete"][0] == 404
+    after = _files(instance)
+    simulations = {k for k in after if k.startswith("simulations/")}
+    assert {k: v for k, v in after.items() if k not in simulations} == before  # the small job files still fit
+    assert simulations and answers["simulate"][0] == 202

@@ -12,7 +12,7 @@ from rdflib import URIRef
 from mixing_kb.core.cache import Cache
 from mixing_kb.core.files import TEMPORARY_PREFIX, atomic_folder, write_atomic
 from mixing_kb.core.namespaces import MIX, OWL, local_name
-from probes import wait_until
+from probes import run_restricted, wait_until
 
 # ---- files
 
@@ -90,6 +90,58 @@ def test_atomic_folder_never_replaces_a_folder_with_content(tmp_path):
             write_atomic(tmp / "meta.json", b"other")
     assert (tmp_path / "id" / "meta.json").read_bytes() == b"kept"
     assert os.listdir(tmp_path) == ["id"]
+
+
+REFUSED_WRITES = """
+from pathlib import Path
+from mixing_kb.core.errors import StorageError
+from mixing_kb.core.files import atomic_folder, write_atomic
+folder = Path(ARGS["folder"])
+
+
+def upload():
+    with atomic_folder(folder / "upload") as tmp:
+        write_atomic(tmp / "source", b"new " * 4000)
+
+
+out = {}
+for name, write in [("file", lambda: write_atomic(folder / "data.nt", b"new " * 4000)), ("folder", upload)]:
+    try:
+        write()
+        out[name] = "written"
+    except StorageError as exc:
+        out[name] = [exc.code, exc.status, exc.fields["reason"], exc.message]
+print(json.dumps(out))
+"""
+
+
+def test_a_full_disk_is_a_storage_error_and_the_old_file_stays(tmp_path):
+    (tmp_path / "data.nt").write_bytes(b"old")
+    # a real EFBIG: the kernel refuses to grow a file of this process past 1000 bytes
+    out = run_restricted(REFUSED_WRITES, {"folder": str(tmp_path)}, max_file_bytes=1000)
+    assert out["file"][:3] == out["folder"][:3] == ["storage_unavailable", 507, "EFBIG"]
+    assert "cannot write" in out["file"][3]
+    assert os.listdir(tmp_path) == ["data.nt"]  # no temporary file or folder left
+    assert (tmp_path / "data.nt").read_bytes() == b"old"
+
+
+def test_a_read_only_folder_is_a_storage_error_and_nothing_is_changed(tmp_path):
+    (tmp_path / "data.nt").write_bytes(b"old")
+    # a real EROFS: the folder is mounted read-only for the writing process
+    out = run_restricted(REFUSED_WRITES, {"folder": str(tmp_path)}, read_only=str(tmp_path))
+    assert out["file"][:3] == ["storage_unavailable", 507, "EROFS"]
+    assert out["folder"][:3] == ["storage_unavailable", 507, "EROFS"]
+    assert "read-only" in out["folder"][3]
+    assert os.listdir(tmp_path) == ["data.nt"]
+    assert (tmp_path / "data.nt").read_bytes() == b"old"
+
+
+def test_other_os_errors_are_not_storage_errors(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        write_atomic(tmp_path / "missing" / "a", b"x")
+    with pytest.raises(FileExistsError):
+        write_atomic(tmp_path / "a", b"x")
+        write_atomic(tmp_path / "a", b"y", exclusive=True)
 
 
 # ---- cache

@@ -93,6 +93,18 @@ def test_delete_removes_the_upload(client):
     assert ids(client) == ["mixing"]
 
 
+def test_only_the_session_that_uploaded_may_delete(app):
+    alice, bob = app.test_client(), app.test_client()
+    mine = upload(alice, TURTLE, "alice.ttl").get_json()["id"]
+    upload(bob, TURTLE, "bob.ttl")  # bob has a session, with uploads of his own
+    for other in (bob, app.test_client()):
+        error = error_of(other.delete(f"/api/ontologies/{mine}"), 403, "not_owner")
+        assert error["id"] == mine and "session" in error["message"]
+    assert alice.get(f"/api/ontologies/{mine}").status_code == 200 and ids(alice) == ["mixing", mine]
+    assert alice.delete(f"/api/ontologies/{mine}").status_code == 204
+    error_of(bob.delete(f"/api/ontologies/{mine}"), 404, "ontology_not_found")  # unknown ids stay 404
+
+
 @pytest.mark.parametrize("bad", ["nope", "x" * 300, ".tmp-x", "..", "%2E%2E"])
 def test_unknown_and_hostile_ids_are_404_json(client, bad):
     error_of(client.get(f"/api/ontologies/{bad}"), 404, "ontology_not_found")
@@ -181,4 +193,5 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
     post = paths["/api/ontologies"]["post"]
     assert "multipart/form-data" in post["requestBody"]["content"]
     assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
-    assert {"404", "409"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
+    assert {"403", "404", "409", "507"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
+    assert {"403", "507"} <= set(post["responses"])

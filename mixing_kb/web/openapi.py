@@ -65,14 +65,14 @@ class Operation:
 OPERATIONS = (
     Operation("/api/infer", "post", "infer",
               "Infer the motions, parameters, action radii and task tree of a mixing task.",
-              (200, "The inferred plan.", m.Inference), body=m.InferenceRequest, errors=(400, 413, 415, 422, 503)),
+              (200, "The inferred plan.", m.Inference), body=m.InferenceRequest, errors=(400, 403, 413, 415, 422, 503)),
     Operation("/api/vocabulary", "get", "vocabulary",
               "The tasks, ingredients, tools, containers and motions the knowledge base knows.",
               (200, "The vocabulary.", m.Vocabulary)),
     Operation("/api/ontologies", "post", "uploadOntology",
               "Upload an ontology file in any syntax read (RDF/XML, Turtle, N-Triples, N3, JSON-LD, TriG, OWL/XML, "
               "functional, Manchester, OBO).",
-              (201, "The ontology was read and kept.", m.Ontology), body=UPLOAD, errors=(400, 413, 415, 422),
+              (201, "The ontology was read and kept.", m.Ontology), body=UPLOAD, errors=(400, 403, 413, 415, 422, 507),
               location="The ontology's URL.",
               description="The syntax is recognised by content first, file name second. owl:imports are listed, "
                           "never fetched; external entities and DTDs, parameter entities, entity bombs and nesting "
@@ -84,12 +84,13 @@ OPERATIONS = (
     Operation("/api/ontologies/{id}", "get", "getOntology", "One ontology's record; anyone with the id may read it.",
               (200, "The ontology.", m.Ontology), parameters=(ONTOLOGY_ID,), errors=(404,)),
     Operation("/api/ontologies/{id}", "delete", "deleteOntology",
-              "Delete an uploaded ontology; the bundled mixing ontology is locked (409).",
-              (204, "Deleted.", None), parameters=(ONTOLOGY_ID,), errors=(404, 409)),
+              "Delete an uploaded ontology, from the session that uploaded it (else 403 not_owner); the bundled mixing "
+              "ontology is locked (409).",
+              (204, "Deleted.", None), parameters=(ONTOLOGY_ID,), errors=(403, 404, 409, 507)),
     Operation("/api/ontologies/{id}/sparql", "post", "sparql",
               "Run one read-only SPARQL query (ASK, SELECT, CONSTRUCT, DESCRIBE) on an ontology, with a time limit.",
               (200, "The results as SPARQL 1.1 JSON.", m.SparqlResults), body=m.SparqlRequest,
-              parameters=(ONTOLOGY_ID,), errors=(400, 404, 413, 422),
+              parameters=(ONTOLOGY_ID,), errors=(400, 403, 404, 413, 415, 422),
               description="Updates and SERVICE are refused (400 query_refused), as are queries over 100 KB or nested "
                           "over 200 brackets deep. A query past its time limit is stopped (422 query_timeout); one "
                           "that exhausts the worker's memory is stopped too (422 query_aborted)."),
@@ -118,11 +119,11 @@ OPERATIONS = (
               "Chosen triples into views: one for the class hierarchy, one per class expression, each with its "
               "subgraph and a SPARQL ASK query that is true on the ontology.",
               (200, "The views.", m.QueryViews), body=m.QueryRequest, parameters=(ONTOLOGY_ID,),
-              errors=(400, 404, 413, 415)),
+              errors=(400, 403, 404, 413, 415)),
     Operation("/api/simulations", "post", "createSimulation",
               "Infer the plan, then run it on a simulated Panda in headless pybullet, in a worker process of its own.",
               (202, "Queued; poll status_url.", m.SimulationCreated), body=m.SimulationRequest,
-              errors=(400, 413, 415, 422, 429), location="The status URL.",
+              errors=(400, 403, 413, 415, 422, 429, 507), location="The status URL.",
               description="The request is an inference request (as /api/infer) with optional settings. Bad requests "
                           "answer at once with the inference's errors; a tool that does not fit its motion answers 422 "
                           "infeasible_motion with the numbers unless settings.force is true. The container is held by "
