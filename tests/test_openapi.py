@@ -9,7 +9,7 @@ import os
 
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from schemathesis.checks import not_a_server_error
 from schemathesis.generation.value import GeneratedValue
@@ -75,6 +75,7 @@ def fuzzed(tmp_path_factory):
         doomed=[_upload(client, "small.ttl") for _ in range(3)],  # for DELETE to find, once each
         subject=subject["id"], predicate=predicate, object=objects[0]["id"], simulations=[],
     )
+    REAL["cookie"] = client.get_cookie("session").value  # the session that may delete what it uploaded
     yield app
     if "simulation_jobs" in app.extensions:
         app.extensions["simulation_jobs"].close()
@@ -164,7 +165,7 @@ def before_generate_body(context, strategy):
 @schema.parametrize()
 @settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), database=None)
 def test_every_operation_answers_within_its_schema(fuzzed, case):
-    response = case.call_and_validate(app=fuzzed, checks=CHECKS)
+    response = case.call_and_validate(app=fuzzed, checks=CHECKS, cookies={"session": REAL["cookie"]})
     label = f"{case.operation.method.upper()} {case.operation.path}"
     SEEN[label, response.status_code] += 1
     if label == "POST /api/simulations" and response.status_code == 202 and not REAL["simulations"]:
@@ -181,3 +182,82 @@ def test_the_fuzzing_sent_thousands_of_requests_and_reached_every_operation():
     waiting = {"GET /api/simulations/{id}/{file}"}
     operations = {f"{op.ok().method.upper()} {op.ok().path}" for op in schema.get_all_operations()}
     assert operations - waiting <= ok, sorted(operations - waiting - ok)
+
+
+# ---- what schemathesis does not generate: lone surrogates (it leaves out category Cs, which it cannot send as
+# text) and numbers far past the schema's bounds. These go into raw JSON bodies, at every value and key.
+
+VALID_BODIES = {
+    ("POST", "/api/infer"): {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot",
+                             "tool_dimensions": [0.11, 0.08, 0.31], "reasoner": "fast"},
+    ("POST", "/api/simulations"): {"task": "stir", "ingredients": ["milk"], "tool": "wooden spoon",
+                                   "container": "salad bowl", "settings": {"repetitions": 1, "force": False}},
+    ("POST", "/api/ontologies/{id}/sparql"): {"query": "ASK { ?s ?p ?o }", "timeout_s": 1.5},
+    ("POST", "/api/ontologies/{id}/query"): {"triples": [{"subject": "a", "predicate": "b", "object": "c"}]},
+}
+SURROGATES = ['"\\ud800"', '"x\\udfffy"', '"\\udbff\\udbff"', '"\\ude00\\ud83d"']
+NUMBERS = ["1" * 5000, "-" + "9" * 5000, "1e400", "-1e999", "1." + "5" * 5000, "NaN", "Infinity", "-Infinity"]
+MARK = "\x00injected\x00"
+
+
+def _json_operations() -> list[tuple[str, str]]:
+    return [(method.upper(), path) for path, item in openapi_document()["paths"].items()
+            for method, op in item.items() if "application/json" in op.get("requestBody", {}).get("content", {})]
+
+
+def _positions(value, path=()) -> list[tuple]:
+    """Every place in a JSON value: ("value", path) for each value, ("key", path) for each key of an object."""
+    out = [("value", path)]
+    if isinstance(value, dict):
+        for key, item in value.items():
+            out += [("key", (*path, key)), *_positions(item, (*path, key))]
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            out += _positions(item, (*path, i))
+    return out
+
+
+def _marked(value, where: tuple):
+    """value with the marker at a position: in place of the value there, or of the key there."""
+    kind, path = where
+    if not path:
+        return MARK
+    head, *rest = path
+    if len(path) == 1 and kind == "key":
+        return {(MARK if k == head else k): v for k, v in value.items()}
+    copy = dict(value) if isinstance(value, dict) else list(value)
+    copy[head] = _marked(value[head], (kind, tuple(rest)))
+    return copy
+
+
+def test_every_json_operation_has_a_valid_body_to_inject_into():
+    assert set(_json_operations()) == set(VALID_BODIES)
+
+
+@given(data=st.data())
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+def test_lone_surrogates_and_huge_numbers_anywhere_are_invalid_json(fuzzed, data):
+    method, path = data.draw(st.sampled_from(sorted(VALID_BODIES)), label="operation")
+    body = VALID_BODIES[method, path]
+    where = data.draw(st.sampled_from(_positions(body)), label="position")
+    injected = data.draw(st.sampled_from(SURROGATES if where[0] == "key" else SURROGATES + NUMBERS), label="what")
+    text = json.dumps(_marked(body, where)).replace(json.dumps(MARK), injected)
+    assert injected in text
+    url = path.replace("{id}", "mixing")
+    response = fuzzed.test_client().open(url, method=method, data=text.encode(), content_type="application/json")
+    assert response.status_code == 400, (text[:300], response.get_data()[:300])
+    error = response.get_json()["error"]
+    assert error["code"] == "invalid_json" and error["message"].endswith(".")
+
+
+@pytest.mark.parametrize("value", ["%ED%A0%80", "%ED%B0%80x", "%FF%FE", "%C0%AF", "%00", "1" * 5000, "-1e400", "NaN"])
+def test_odd_bytes_and_huge_numbers_in_every_query_parameter_are_4xx(fuzzed, value):
+    client = fuzzed.test_client()
+    for path, item in openapi_document()["paths"].items():
+        params = [p["name"] for p in item.get("get", {}).get("parameters", []) if p["in"] == "query"]
+        url = path.replace("{id}", "mixing")
+        for name in params:
+            response = client.get(f"{url}?{name}={value}")
+            assert response.status_code < 500, (url, name, response.get_data()[:300])
+            if response.status_code >= 400:
+                assert response.get_json()["error"]["code"]

@@ -44,10 +44,10 @@ def storage_errors() -> Iterator[None]:
     try:
         yield
     except OSError as exc:
-        reason = _REFUSED.get(exc.errno) if exc.errno is not None else None
-        if reason is None:
+        if exc.errno not in _REFUSED:
             raise
-        raise StorageError(f"The server cannot write its files: {reason}.", reason=errno.errorcode[exc.errno]) \
+        code = exc.errno
+        raise StorageError(f"The server cannot write its files: {_REFUSED[code]}.", reason=errno.errorcode[code]) \
             from exc
 
 

@@ -47,7 +47,7 @@ def init_app(app: Flask) -> None:
     app.after_request(_headers)
 
 
-def cross_site() -> bool:
+def _cross_site() -> bool:
     """Whether a browser sent this request for a page of another origin."""
     site = request.headers.get("Sec-Fetch-Site")
     if site is not None:
@@ -57,7 +57,7 @@ def cross_site() -> bool:
 
 
 def _guard() -> None:
-    if cross_site():
+    if _cross_site():
         g.mixing_no_session = True  # read it, maybe, but never write it: its cookie is the other site's doing
     if request.method not in WRITES or not (request.path == "/api" or request.path.startswith("/api/")):
         return
@@ -67,10 +67,8 @@ def _guard() -> None:
             "this request came from a page of another site.",
         )
     view = _view()
-    if view is None or getattr(view, _FORM, False):
-        return  # no such route (its own 404 or 405), or a form upload, which the same-origin rule covers
-    if request.method == "DELETE" and not _has_body():
-        return
+    if view is None or getattr(view, _FORM, False) or request.method == "DELETE":
+        return  # no such route (its own 404 or 405), a form upload, or a delete, which reads no body
     if request.mimetype != "application/json":
         g.mixing_no_session = True
         sent = request.mimetype or "none"
@@ -85,10 +83,6 @@ def _view() -> Any:
     if request.url_rule is None or request.endpoint is None:
         return None
     return current_app.view_functions.get(request.endpoint)
-
-
-def _has_body() -> bool:
-    return bool(request.content_length) or "chunked" in request.headers.get("Transfer-Encoding", "").lower()
 
 
 def _headers(response: Response) -> Response:
