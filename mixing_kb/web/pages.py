@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mimetypes
 from pathlib import Path
 
 from flask import Blueprint, abort, current_app, render_template, send_from_directory
@@ -41,5 +42,8 @@ def vendor(package: str, filename: str):
         abort(404)
     folder = _package_folder(package)
     if not folder.is_dir():
-        abort(404, description=f"The front-end package {package} is not installed: run npm ci in the project folder.")
+        # in the file's own type: under nosniff a browser refuses an HTML page as a script, one console error more
+        message = f"The front-end package {package} is not installed: run npm ci in the project folder."
+        mimetype = mimetypes.guess_type(filename)[0] or "text/plain"
+        return current_app.response_class(f"/* {message} */\n", status=404, mimetype=mimetype)
     return send_from_directory(folder, filename, max_age=86400)
