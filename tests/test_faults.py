@@ -336,7 +336,7 @@ def test_a_write_that_fails_part_way_leaves_nothing_and_the_app_answers(tmp_path
     size = DEFAULT_ONTOLOGY.stat().st_size
     out, _ = _child(str(instance), str(size // 2)).communicate(timeout=60)
     status, code = out.splitlines()[-1].split()
-    assert status == "500" and code == "internal_error"  # the disk refused the write: a server error, logged
+    assert status == "507" and code == "storage_unavailable"  # the disk refused the write: said so, and logged
     app = make_app(instance)
     closing(app)
     assert [r.id for r in app.extensions["ontology_store"].list()] == ["mixing"]

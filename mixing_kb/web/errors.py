@@ -65,7 +65,7 @@ def register_error_handlers(app: Flask) -> None:
             app.logger.error("%s: %s", exc.code, exc.message)
         response = error_response(exc.to_dict()["error"], exc.status)
         retry = exc.fields.get("retry_after_s")
-        if isinstance(retry, int | float) and math.isfinite(retry):
+        if isinstance(retry, int | float) and abs(retry) < 1e9:  # NaN, infinities and huge numbers are not
             response.headers["Retry-After"] = str(max(1, int(retry)))
         return response
 
