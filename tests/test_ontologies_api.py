@@ -123,6 +123,36 @@ def test_a_missing_file_field_is_400(client):
     error_of(client.post("/api/ontologies", json={"url": "http://x.org/o.owl"}), 400, "invalid_request")
 
 
+def _raw_form(client, disposition: bytes, extra: bytes = b""):
+    body = (b"--XyZ\r\nContent-Disposition: form-data; " + disposition + b"\r\nContent-Type: text/turtle\r\n\r\n"
+            + TURTLE + b"\r\n" + extra + b"--XyZ--\r\n")
+    return client.post("/api/ontologies", data=body, content_type="multipart/form-data; boundary=XyZ")
+
+
+@pytest.mark.parametrize("disposition, shown", [
+    (b"name=\"file\"; filename*=UTF-8''%ED%A0%80x.ttl", "\ufffd\ufffd\ufffdx.ttl"),  # a lone surrogate, encoded
+    (b"name=\"file\"; filename*=UTF-8''%FF%FE.ttl", "\ufffd\ufffd.ttl"),
+    (b"name=\"file\"; filename=\"\x00\x01\xe2\x80\xaeevil.ttl\"", "evil.ttl"),  # NUL, control, RTL override
+])
+def test_odd_file_names_are_shown_as_text(client, disposition, shown):
+    response = _raw_form(client, disposition)
+    assert response.status_code == 201
+    body = response.get_json()
+    assert body["name"] == shown
+    assert client.get(f"/api/ontologies/{body['id']}").get_json()["name"] == shown
+
+
+@pytest.mark.parametrize("disposition, extra", [
+    (b'name="file"; filename="\xed\xa0\x80.ttl"', b""),  # a surrogate in UTF-8's form, which is no UTF-8
+    (b'name="file"; filename="caf\xe9.ttl"', b""),  # Latin-1
+    (b'name="file"; filename="a.ttl"', b'--XyZ\r\nContent-Disposition: form-data; name="\xff"\r\n\r\nx\r\n'),
+])
+def test_a_form_whose_names_are_not_utf8_is_a_clear_400(client, disposition, extra):
+    error = error_of(_raw_form(client, disposition, extra), 400, "invalid_request")
+    assert error["field"] == "file" and "UTF-8" in error["message"]
+    assert ids(client) == ["mixing"]
+
+
 def test_an_unsupported_file_is_415(client):
     error = error_of(upload(client, bytes(range(256)) * 4, "image.png"), 415, "unsupported_format")
     assert "binary" in error["message"]

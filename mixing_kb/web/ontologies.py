@@ -53,6 +53,10 @@ def upload_ontology():
     except RequestEntityTooLarge:
         raise _too_large(parsing=True) from None
     if upload is None:
+        if request.mimetype == "multipart/form-data" and request.content_length and not request.form:
+            # werkzeug drops a whole form whose part headers are not UTF-8, a Latin-1 file name for one
+            raise RequestError("The form could not be read or holds no field 'file': send the ontology file as the "
+                               "multipart form field 'file', with its file name in UTF-8.", field="file")
         raise RequestError("Send the ontology file as the multipart form field 'file'.", field="file")
     limit = current_app.config["MAX_UPLOAD_BYTES"]
     data = upload.read(limit + 1)
