@@ -76,7 +76,7 @@ def _decimal(text: str) -> float:
     number = float(text)
     if len(text) > 4 * MAX_DIGITS or not math.isfinite(number):
         shown = text if len(text) <= 24 else text[:12] + "…"
-        raise InvalidJSONError(f"The request body holds the number {shown}, too large to read as a number.")
+        raise InvalidJSONError(f"The request body holds the number {shown}, too long or too large to read.")
     return number
 
 
