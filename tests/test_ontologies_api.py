@@ -93,6 +93,18 @@ def test_delete_removes_the_upload(client):
     assert ids(client) == ["mixing"]
 
 
+def test_only_the_session_that_uploaded_may_delete(app):
+    alice, bob = app.test_client(), app.test_client()
+    mine = upload(alice, TURTLE, "alice.ttl").get_json()["id"]
+    upload(bob, TURTLE, "bob.ttl")  # bob has a session, with uploads of his own
+    for other in (bob, app.test_client()):
+        error = error_of(other.delete(f"/api/ontologies/{mine}"), 403, "not_owner")
+        assert error["id"] == mine and "session" in error["message"]
+    assert alice.get(f"/api/ontologies/{mine}").status_code == 200 and ids(alice) == ["mixing", mine]
+    assert alice.delete(f"/api/ontologies/{mine}").status_code == 204
+    error_of(bob.delete(f"/api/ontologies/{mine}"), 404, "ontology_not_found")  # unknown ids stay 404
+
+
 @pytest.mark.parametrize("bad", ["nope", "x" * 300, ".tmp-x", "..", "%2E%2E"])
 def test_unknown_and_hostile_ids_are_404_json(client, bad):
     error_of(client.get(f"/api/ontologies/{bad}"), 404, "ontology_not_found")
@@ -109,6 +121,36 @@ def test_a_missing_file_field_is_400(client):
     error = error_of(client.post("/api/ontologies", data={"other": "x"}), 400, "invalid_request")
     assert error["field"] == "file"
     error_of(client.post("/api/ontologies", json={"url": "http://x.org/o.owl"}), 400, "invalid_request")
+
+
+def _raw_form(client, disposition: bytes, extra: bytes = b""):
+    body = (b"--XyZ\r\nContent-Disposition: form-data; " + disposition + b"\r\nContent-Type: text/turtle\r\n\r\n"
+            + TURTLE + b"\r\n" + extra + b"--XyZ--\r\n")
+    return client.post("/api/ontologies", data=body, content_type="multipart/form-data; boundary=XyZ")
+
+
+@pytest.mark.parametrize("disposition, shown", [
+    (b"name=\"file\"; filename*=UTF-8''%ED%A0%80x.ttl", "\ufffd\ufffd\ufffdx.ttl"),  # a lone surrogate, encoded
+    (b"name=\"file\"; filename*=UTF-8''%FF%FE.ttl", "\ufffd\ufffd.ttl"),
+    (b"name=\"file\"; filename=\"\x00\x01\xe2\x80\xaeevil.ttl\"", "evil.ttl"),  # NUL, control, RTL override
+])
+def test_odd_file_names_are_shown_as_text(client, disposition, shown):
+    response = _raw_form(client, disposition)
+    assert response.status_code == 201
+    body = response.get_json()
+    assert body["name"] == shown
+    assert client.get(f"/api/ontologies/{body['id']}").get_json()["name"] == shown
+
+
+@pytest.mark.parametrize("disposition, extra", [
+    (b'name="file"; filename="\xed\xa0\x80.ttl"', b""),  # a surrogate in UTF-8's form, which is no UTF-8
+    (b'name="file"; filename="caf\xe9.ttl"', b""),  # Latin-1
+    (b'name="file"; filename="a.ttl"', b'--XyZ\r\nContent-Disposition: form-data; name="\xff"\r\n\r\nx\r\n'),
+])
+def test_a_form_whose_names_are_not_utf8_is_a_clear_400(client, disposition, extra):
+    error = error_of(_raw_form(client, disposition, extra), 400, "invalid_request")
+    assert error["field"] == "file" and "UTF-8" in error["message"]
+    assert ids(client) == ["mixing"]
 
 
 def test_an_unsupported_file_is_415(client):
@@ -181,4 +223,5 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
     post = paths["/api/ontologies"]["post"]
     assert "multipart/form-data" in post["requestBody"]["content"]
     assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
-    assert {"404", "409"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
+    assert {"403", "404", "409", "507"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
+    assert {"403", "507"} <= set(post["responses"])
