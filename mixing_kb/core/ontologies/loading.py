@@ -12,6 +12,7 @@ their DOCTYPE asks for anything but small internal entities, which are expanded 
 
 from __future__ import annotations
 
+import os
 import re
 import xml.parsers.expat
 from dataclasses import dataclass, field
@@ -23,11 +24,11 @@ import pyhornedowl
 import pyoxigraph as ox
 from lxml import etree
 
-from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError, UploadTooLargeError
 from ..models import FORMATS
-from ..namespaces import OWL, RDF
+from ..namespaces import OWL, RDF, XSD
 
-__all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format"]
+__all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format", "check_readable"]
 
 # Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
 # RDF/XML and JSON-LD parsers slow down with the square of the depth; real ontologies stay far below.
@@ -36,6 +37,19 @@ MAX_XML_DEPTH = 256  # libxml2's own limit without XML_PARSE_HUGE; RDF/XML is he
 MAX_ENTITY_BYTES = 64 * 1024
 MAX_ENTITIES_BYTES = 1024 * 1024
 MAX_ENTITY_NESTING = 16
+# pyoxigraph's RDF/XML parser takes time quadratic in the attributes of one element and linear in
+# the namespaces in scope on every element; real files declare a few dozen, on the root.
+MAX_XML_ATTRIBUTES = 1000
+MAX_XML_NAMESPACES = 1000
+# An XML literal (rdf:parseType="Literal") gets every namespace in scope copied onto each of its
+# top elements: a small file can ask for gigabytes.
+MAX_XML_LITERAL_BYTES = 16 * 1024 * 1024
+# pyoxigraph's N-Triples reader, which reads every stored copy back (the store, the SPARQL
+# workers), holds at most 16 MiB of one term (2**24 bytes less a few, found by trying); every
+# line of the stored copy is held to half that, so each of its terms reads back.
+MAX_TERM_BYTES = 8 * 1024 * 1024
+MAX_TOKEN_BYTES = 16 * 1024 * 1024  # pyoxigraph's own buffer: a longer token in Turtle, JSON-LD, ... is refused
+MAX_XML_TOKEN_BYTES = 10_000_000  # libxml2's limit on one name or attribute value, without XML_PARSE_HUGE
 
 # Relative IRIs resolve against this, as other tools resolve them against the file's location;
 # the .invalid domain (RFC 2606) can never be fetched.
@@ -123,7 +137,10 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
         except (UnsafeInputError, OntologyParseError) as exc:
             exc.fields["format"] = candidates[0]
             raise
-        _check_xml(data, candidates[0])
+        try:
+            _check_xml(data, candidates[0])
+        except MemoryError as exc:
+            raise _out_of_memory(candidates[0], exc) from None
     errors: list[OntologyParseError] = []
     for fmt in candidates:
         try:
@@ -131,6 +148,8 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
         except OntologyParseError as exc:
             errors.append(exc)
             continue
+        except MemoryError as exc:
+            raise _out_of_memory(fmt, exc) from None
         if not triples:
             raise OntologyParseError(
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
@@ -150,6 +169,53 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
     if len(candidates) > 1:
         message += " It does not parse as " + " or ".join(FORMATS[f] for f in candidates[1:]) + " either."
     raise OntologyParseError(message, **{**first.fields, "tried": list(candidates)})
+
+
+def check_readable(path: str | os.PathLike, triples: list[ox.Triple]) -> None:
+    """Refuse the N-Triples copy at path, written from triples, if a line is longer than MAX_TERM_BYTES."""
+    run = lines = 0  # bytes since the last newline; newlines before the chunk
+    with open(path, "rb") as f:
+        # a line longer than a chunk spans one without a newline, so only lines across chunks need measuring
+        while chunk := f.read(1024 * 1024):
+            first = chunk.find(b"\n")
+            if run + (len(chunk) if first < 0 else first) > MAX_TERM_BYTES:
+                while first < 0 and chunk:  # to the end of the line, to say how long it is
+                    run += len(chunk)
+                    chunk = f.read(1024 * 1024)
+                    first = chunk.find(b"\n")
+                raise _term_too_long(triples[lines], run + max(first, 0))
+            if first >= 0:
+                lines += chunk.count(b"\n")
+                run = len(chunk) - chunk.rfind(b"\n") - 1
+            else:
+                run += len(chunk)
+
+
+def _term_too_long(triple: ox.Triple, line: int) -> UploadTooLargeError:
+    """The refusal of a triple whose N-Triples line is too long to read back, naming its longest term."""
+    def size(term) -> int:  # as N-Triples writes it; IRIs and blank node ids are never escaped
+        return len(term.value.encode()) + 2
+
+    sizes = {"subject": size(triple.subject), "predicate": size(triple.predicate)}
+    o = triple.object
+    if isinstance(o, ox.Literal):  # its escaped text is what the line holds beside the rest
+        if o.language:
+            suffix = len(o.language) + 1  # @en
+        else:
+            suffix = 0 if o.datatype.value == XSD + "string" else size(o.datatype) + 2  # ^^<...>
+        sizes["object"] = line - sizes["subject"] - sizes["predicate"] - suffix - 4  # 2 spaces and " ."
+    else:
+        sizes["object"] = size(o)
+    role = max(sizes, key=sizes.__getitem__)
+    kind = {ox.Literal: "a literal", ox.NamedNode: "an IRI", ox.BlankNode: "a blank node"}[type(getattr(triple, role))]
+    about = triple.subject.value if isinstance(triple.subject, ox.NamedNode) and role != "subject" else ""
+    where = f" about <{about[:80]}{'…' if len(about) > 80 else ''}>" if about else ""
+    return UploadTooLargeError(
+        f"The {role} of a triple{where} is {kind} of {sizes[role]:,} bytes as N-Triples, in a line of {line:,} "
+        f"bytes; every line of the stored copy is held to {MAX_TERM_BYTES // (1024 * 1024)} MiB, so that it "
+        "reads back.",
+        reason="term_too_long", term=role, term_bytes=sizes[role], line_bytes=line, limit_bytes=MAX_TERM_BYTES,
+    )
 
 
 # ---- recognising the syntax
@@ -257,11 +323,31 @@ def _sniff(data: bytes) -> str | None:
     return None
 
 
+_DOCTYPE = re.compile(r"<!DOCTYPE(?:[^\[>]++|\[[^\]]*+\])*+>")
+
+
+def _without(text: str, opener: str, closer: str) -> str:
+    """The text without its spans from opener to closer (or to the end), in one pass.
+
+    A lazy regex such as '<!--.*?-->' rescans the rest of the text from every opener that is never
+    closed: quadratic in a head full of '<!--'.
+    """
+    pieces, pos = [], 0
+    while (start := text.find(opener, pos)) >= 0:
+        pieces.append(text[pos:start])
+        end = text.find(closer, start + len(opener))
+        pos = len(text) if end < 0 else end + len(closer)
+    pieces.append(text[pos:])
+    return "".join(pieces)
+
+
 def _sniff_xml(head: str) -> str:
     """RDF/XML or OWL/XML, from the root element; other XML is refused."""
-    head = re.sub(r"<!--.*?-->", "", head, flags=re.S)
-    body = re.sub(r"<!DOCTYPE(?:[^\[>]|\[.*?\])*>", "", head, count=1, flags=re.S)
-    root = re.search(r"<([A-Za-z_][\w.:-]*)([^>]*)", re.sub(r"<\?.*?\?>", "", body, flags=re.S))
+    head = _without(head, "<!--", "-->")
+    start = head.find("<!DOCTYPE")
+    doctype_end = _DOCTYPE.match(head, start) if start >= 0 else None
+    body = head[:start] + head[doctype_end.end():] if doctype_end else head
+    root = re.search(r"<([A-Za-z_][\w.:-]*)([^>]*)", _without(body, "<?", "?>"))
     doctype = re.search(r"<!DOCTYPE\s+([^\s\[>]+)", head)
     name = root.group(1) if root else (doctype.group(1) if doctype else "")
     attributes = root.group(2) if root else ""
@@ -474,11 +560,14 @@ def _substitute(data: bytes, pos: int, expanded: dict[bytes, bytes]) -> bytes:
     """The document from pos on with every reference to an internal entity replaced, bounded."""
     limit = len(data) + MAX_ENTITIES_BYTES
     grown = 0
-    reference = re.compile(rb"&(" + b"|".join(re.escape(n) for n in sorted(expanded, key=len, reverse=True)) + rb");")
+    # any name, looked up: an alternation of every entity's name costs its length at every '&'
+    reference = _ENTITY_REF
 
     def replace(m: re.Match) -> bytes:
         nonlocal grown
-        value = expanded[m.group(1)]
+        value = expanded.get(m.group(1))
+        if value is None:
+            return m.group(0)  # predefined (&amp;), or undeclared: the XML parser says so
         grown += len(value)
         if grown > limit:
             raise _bomb(m.group(1), f"is referenced so often that the file would grow past {limit // 1024} KB",
@@ -510,6 +599,8 @@ def _check_xml(data: bytes, fmt: str) -> None:
     """Well-formedness with a line number, and bounded nesting, before any parser runs."""
     if fmt == "rdfxml":
         _check_xml_fast(data, fmt)
+        _check_attributes(data, fmt)
+        _check_namespaces(data, fmt)
     # OWL/XML goes to py-horned-owl, whose stack the exact check in _parse_owl protects.
 
 
@@ -535,11 +626,106 @@ def _check_xml_fast(data: bytes, fmt: str) -> None:
         message = re.sub(r",? line \d+, column \d+.*$", "", str(exc.msg or exc)).strip().rstrip(".")
         if "Excessive depth" in message:
             raise _too_deep(fmt, line, limit=MAX_XML_DEPTH) from None
+        if "XML_PARSE_HUGE" in message or "Resource limit exceeded" in message:
+            raise UploadTooLargeError(
+                f"The {FORMATS[fmt]} file holds a name, attribute value or text longer than the XML parser reads "
+                f"at once, {MAX_XML_TOKEN_BYTES:,} bytes (line {line}); such files are refused.",
+                format=fmt, reason="token_too_long", limit_bytes=MAX_XML_TOKEN_BYTES, line=line,
+            ) from None
         where = f" at line {line}, column {column}" if line else ""
         fields = {"line": line, "column": column} if line else {}
         raise OntologyParseError(
             f"The {FORMATS[fmt]} file is not well-formed XML: {message}{where}.", format=fmt, tried=[fmt], **fields
         ) from None
+
+
+# An element's attributes all lie between its '<' and the next one ('<' is not allowed in attribute
+# values), so a stretch with fewer '=' than the limit cannot hold too many; this finds the others
+# at C speed, each '<' scanned only up to the next.
+_MANY_EQUALS = re.compile(rb"<(?>(?:[^<=]*+=){%d})" % (MAX_XML_ATTRIBUTES + 1))
+_ATTRIBUTE = re.compile(rb"""[\s"'][^\s<>=/"']++\s*+=\s*+(?:"[^"<]*+"|'[^'<]*+')""")
+_TAG = re.compile(rb"""<[^\s<>!?/]++(?:[^<>"']++|"[^"<]*+"|'[^'<]*+')*+""")
+_NAMESPACE = re.compile(rb"""\sxmlns(?::[^\s=<>]*+)?\s*+=\s*+(?:"[^"<]*+"|'[^'<]*+')""")
+
+
+def _check_attributes(data: bytes, fmt: str) -> None:
+    """Refuse an element with more than MAX_XML_ATTRIBUTES attributes: pyoxigraph reads them in quadratic time."""
+    pos = 0
+    while m := _MANY_EQUALS.search(data, pos):
+        tag = _TAG.match(data, m.start())
+        count = len(_ATTRIBUTE.findall(tag.group())) if tag else 0
+        if count > MAX_XML_ATTRIBUTES:
+            line = _line(data, m.start())
+            raise UnsafeInputError(
+                f"The {FORMATS[fmt]} file has an element with {count} attributes and namespace declarations "
+                f"(line {line}), more than {MAX_XML_ATTRIBUTES}; such elements are refused, as the parser "
+                "slows down with the square of their number.",
+                format=fmt, reason="attributes", limit=MAX_XML_ATTRIBUTES, line=line,
+            )
+        pos = m.end()
+
+
+class _Scopes:
+    """An lxml parser target that follows the namespaces in scope and what XML literals copy of them."""
+
+    def __init__(self) -> None:
+        self.sizes: list[int] = []  # the size of each declaration in scope, innermost last
+        self.in_scope = self.deepest = self.copied = self.depth = 0
+        self.literal: int | None = None  # the depth of the open rdf:parseType="Literal" element
+        self.where = 0
+
+    def start_ns(self, prefix: str | None, uri: str) -> None:
+        size = len(prefix or "") + len(uri) + 10  # ' xmlns:p=""'
+        self.sizes.append(size)
+        self.in_scope += size
+        self.deepest = max(self.deepest, len(self.sizes))
+
+    def end_ns(self, prefix: str | None) -> None:
+        self.in_scope -= self.sizes.pop()
+
+    def start(self, tag: str, attrib: dict) -> None:
+        self.depth += 1
+        if self.literal is None:
+            if attrib.get(f"{{{RDF}}}parseType") == "Literal":
+                self.literal = self.depth
+        elif self.depth == self.literal + 1:
+            self.copied += self.in_scope  # each element at the top of an XML literal gets every declaration
+
+    def end(self, tag: str) -> None:
+        if self.literal == self.depth:
+            self.literal = None
+        self.depth -= 1
+
+    def close(self) -> None:
+        return None
+
+
+def _check_namespaces(data: bytes, fmt: str) -> None:
+    """Refuse more than MAX_XML_NAMESPACES declarations in scope at once, and XML literals that copy
+    more than MAX_XML_LITERAL_BYTES of them; both make pyoxigraph's time or output grow as a product.
+    """
+    declared = [len(m) for m in _NAMESPACE.findall(data)]
+    literals = b"parseType" in data and sum(declared) * data.count(b"<") > MAX_XML_LITERAL_BYTES
+    if len(declared) <= MAX_XML_NAMESPACES and not literals:
+        return  # the bounds over the whole file hold, so they hold in every scope: no need to follow them
+    scopes = _Scopes()
+    parser = etree.XMLParser(target=scopes, encoding="utf-8", resolve_entities=False, no_network=True,
+                             load_dtd=False, huge_tree=False)
+    etree.fromstring(data, parser)  # well-formed, as _check_xml_fast found
+    if scopes.deepest > MAX_XML_NAMESPACES:
+        raise UnsafeInputError(
+            f"The {FORMATS[fmt]} file has {scopes.deepest} namespace declarations in scope at once, more than "
+            f"{MAX_XML_NAMESPACES}; such files are refused, as the parser slows down with their number on "
+            "every element.",
+            format=fmt, reason="namespaces", limit=MAX_XML_NAMESPACES,
+        )
+    if scopes.copied > MAX_XML_LITERAL_BYTES:
+        raise UnsafeInputError(
+            f"The {FORMATS[fmt]} file's XML literals (rdf:parseType=\"Literal\") would copy "
+            f"{scopes.copied} bytes of namespace declarations, one copy per element, more than "
+            f"{MAX_XML_LITERAL_BYTES // (1024 * 1024)} MiB; declare fewer namespaces around them.",
+            format=fmt, reason="xml_literal", limit_bytes=MAX_XML_LITERAL_BYTES,
+        )
 
 
 def _check_xml_exact(data: bytes, fmt: str) -> None:
@@ -610,7 +796,8 @@ def _bracket_depth(data: bytes, brackets: bytes, strip: re.Pattern = _STRINGS_IR
 
 
 _OMN_TOKENS = re.compile(
-    rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|[(),]|\b(?:some|only|min|max|exactly|and|or)\b|[A-Za-z]+:(?=\s)'
+    rb'"(?:[^"\\]++|\\.)*+"|<[^<>"\s]*+>|[(),]|\b(?:some|only|min|max|exactly|and|or)\b'
+    rb"|(?<![A-Za-z])[A-Za-z]++:(?=\s)"  # from a word's start only: else each letter of a long name starts a scan
 )
 
 
@@ -698,6 +885,8 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
         ontology = pyhornedowl.open_ontology_from_string(text, _HORNED[fmt])
         rdf = ontology.save_to_string("rdf")
         prefixes = {k: v for k, v in dict(ontology.prefix_mapping).items() if isinstance(v, str)}
+    except MemoryError:
+        raise
     except BaseException as exc:  # py-horned-owl's Rust panics arrive as BaseException
         if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
             raise
@@ -728,6 +917,8 @@ def _check_general_axioms(text: str) -> None:
     wrapped = "Ontology(\n" + text[marker.end():] + "\n)"
     try:
         pyhornedowl.open_ontology_from_string(wrapped, "ofn")
+    except MemoryError:
+        raise
     except BaseException as exc:
         if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
             raise
@@ -749,6 +940,20 @@ def _check_general_axioms(text: str) -> None:
             f"functional-syntax axioms, at line {fields['line']}: {detail}",
             format="omn", **fields,
         ) from None
+
+
+def _out_of_memory(fmt: str, exc: MemoryError) -> UploadTooLargeError:
+    """A parser's MemoryError as a refusal: a token over pyoxigraph's buffer, or a file too large to read here."""
+    if "buffer maximal size" in str(exc):
+        return UploadTooLargeError(
+            f"The {FORMATS[fmt]} file holds a token (a literal, an IRI or a name) longer than the parser reads at "
+            f"once, {MAX_TOKEN_BYTES // (1024 * 1024)} MiB; such files are refused.",
+            format=fmt, reason="token_too_long", limit_bytes=MAX_TOKEN_BYTES,
+        )
+    return UploadTooLargeError(
+        f"The {FORMATS[fmt]} file needs more memory to read than this server has to spare; it is refused.",
+        format=fmt, reason="memory",
+    )
 
 
 def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError:

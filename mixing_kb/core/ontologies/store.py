@@ -32,7 +32,7 @@ from ..errors import OntologyLockedError, OntologyNotFoundError
 from ..files import TEMPORARY_PREFIX, atomic_folder, sync_folder, write_atomic
 from ..knowledge.base import DEFAULT_ONTOLOGY
 from ..namespaces import OWL, RDF, RDFS, SWRL, XSD
-from .loading import Loaded, load_bytes
+from .loading import Loaded, check_readable, load_bytes
 
 __all__ = ["OntologyStore", "Record"]
 
@@ -247,6 +247,7 @@ class OntologyStore:
             for name, content in files.items():
                 write_atomic(tmp / name, content)
             _write_ntriples(tmp / "data.nt", triples)
+            check_readable(tmp / "data.nt", triples)  # refused before it is renamed into place
             write_atomic(tmp / "meta.json", _json_bytes(meta))
 
     def _remove_stale_temporaries(self) -> None:
