@@ -41,6 +41,8 @@ OBO_HEAD = "format-version: 1.2\nontology: x\n\n"
 _RDF_FORMATS = {"rdfxml": ox.RdfFormat.RDF_XML, "turtle": ox.RdfFormat.TURTLE, "ntriples": ox.RdfFormat.N_TRIPLES,
                 "n3": ox.RdfFormat.N3, "trig": ox.RdfFormat.TRIG, "jsonld": ox.RdfFormat.JSON_LD}
 _HORNED = {"owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
+EXTENSIONS = {"rdfxml": "rdf", "turtle": "ttl", "ntriples": "nt", "n3": "n3", "trig": "trig", "jsonld": "jsonld",
+              "owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
 
 
 def xml(attrs: str, body: str) -> bytes:
@@ -100,9 +102,18 @@ CASES: dict[str, dict[str, tuple[int, Callable[[int], bytes]]]] = {
             f'<Declaration xmlns:q="{EX}q{i}#"><Class IRI="{EX}C{i}"/></Declaration>' for i in range(n)))),
     },
     "namespaces in an XML literal": {
-        "rdfxml": (200, lambda n: xml("".join(f' xmlns:p{i}="{EX}{i}#"' for i in range(n)),
+        "rdfxml": (400, lambda n: xml("".join(f' xmlns:p{i}="{EX}{i}#"' for i in range(n)),
                                       f'<rdf:Description rdf:about="{EX}s"><ex:p rdf:parseType="Literal">'
                                       + "<b/>" * n + "</ex:p></rdf:Description>")),
+    },
+    "many internal entities": {
+        "rdfxml": (4000, lambda n: ('<?xml version="1.0"?><!DOCTYPE rdf:RDF ['
+                                    + "".join(f'<!ENTITY e{i} "v{i}">' for i in range(n)) + "]>").encode()
+                   + xml("", "".join(f'<rdf:Description rdf:about="{EX}s{i}"><ex:p>&e{i};</ex:p></rdf:Description>'
+                                     for i in range(n))).split(b"?>", 1)[1]),
+    },
+    "a head full of unclosed comments": {
+        "rdfxml": (1000, lambda n: b'<?xml version="1.0"?>' + b"<!--" * n),
     },
     "one long literal": {
         "rdfxml": (2_000_000, lambda n: xml("", f'<rdf:Description rdf:about="{EX}s"><ex:p>{"a" * n}</ex:p>'
@@ -208,7 +219,7 @@ def bare(fmt: str, data: bytes) -> None:
 
 
 def loader(fmt: str, data: bytes) -> None:
-    load_bytes(data, filename={"owlxml": "x.owx", "rdfxml": "x.rdf"}.get(fmt))
+    load_bytes(data, filename="upload." + EXTENSIONS[fmt])
 
 
 def timed(run: Callable[[str, bytes], None], fmt: str, data: bytes, repeat: int) -> tuple[float, str]:
@@ -255,8 +266,8 @@ def main(argv=None) -> int:
                 print(f"{shape:38}{fmt:10}{base:>10}  {who:8}" + "".join(f"{s:8.3f}" for s in seconds)
                       + f"{ratio:7.1f}  {outcome}", flush=True)
                 if who == "loader":
-                    # below 50 ms the ratio is noise; above, linear growth gives about 4
-                    worst.append((ratio if seconds[2] > 0.05 else 1.0, f"{shape}, {fmt}"))
+                    # below 0.2 s the ratio is mostly noise; above, linear growth gives about 4
+                    worst.append((ratio if seconds[2] > 0.2 else 1.0, f"{shape}, {fmt}"))
     ratio, name = max(worst)
     return report([(f"the loader grows at most 6 times from 1x to 4x the input (worst {ratio:.1f}: {name})",
                     ratio <= 6.0)])

@@ -30,7 +30,7 @@ from app import create_app
 from chromium import serve
 from conftest import data_path
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, load_bytes
+from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_TERM_BYTES, MAX_XML_ATTRIBUTES, load_bytes
 from probes import HANG_S, cpu_seconds, parser_calls, wait_until
 from syntaxes import in_every_syntax
 
@@ -375,6 +375,77 @@ def test_nesting_past_the_limit_is_refused_in_every_syntax_and_within_it_is_serv
         f"/api/ontologies/{oid}/graph", f"/api/ontologies/{oid}/search?q=A", f"/api/ontologies/{oid}/query/subjects"
     ):
         assert hostile.get(url).status_code == 200, url
+
+
+# ---- shapes that once took minutes, terms that could not be read back
+
+RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+MiB = 1024 * 1024
+SLOW_OR_UNREADABLE = {
+    "60000 attributes on one element": (
+        (f'<rdf:RDF xmlns:rdf="{RDF}" xmlns:ex="http://x.org/">\n<rdf:Description rdf:about="http://x.org/s" '
+         + " ".join(f'ex:a{i}="v"' for i in range(60_000)) + "/>\n</rdf:RDF>").encode(),
+        "slow.rdf", 422, "unsafe_input", "attributes",
+    ),
+    "a literal of 3.5 M control characters": (
+        b'@prefix ex: <http://x.org/> .\nex:s ex:p "' + b"\x01" * 3_500_000 + b'" .\n',
+        "control.ttl", 413, "too_large", "term_too_long",
+    ),
+    "a 17 MB RDF/XML literal": (
+        f'<rdf:RDF xmlns:rdf="{RDF}" xmlns:ex="http://x.org/"><rdf:Description rdf:about="http://x.org/s"><ex:p>'.encode()
+        + b"a" * 17_000_000 + b"</ex:p></rdf:Description></rdf:RDF>",
+        "long.rdf", 413, "too_large", "term_too_long",
+    ),
+    "a 17 MiB Turtle literal": (
+        b'@prefix ex: <http://x.org/> .\nex:s ex:p "' + b"a" * (17 * MiB) + b'" .\n',
+        "long.ttl", 413, "too_large", "token_too_long",
+    ),
+    "a 17 MiB N-Triples IRI": (
+        b"<http://x.org/s> <http://x.org/p> <http://x.org/" + b"a" * (17 * MiB) + b"> .\n",
+        "long.nt", 413, "too_large", "token_too_long",
+    ),
+    "a 17 MiB JSON-LD string": (
+        b'{"@id": "http://x.org/s", "http://x.org/p": "' + b"a" * (17 * MiB) + b'"}',
+        "long.jsonld", 413, "too_large", "token_too_long",
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", list(SLOW_OR_UNREADABLE))
+def test_files_once_slow_or_unreadable_are_a_clear_4xx_and_leave_nothing(client, kind):
+    data, name, status, code, reason = SLOW_OR_UNREADABLE[kind]
+    response = upload(client, data, name)
+    assert response.status_code == status, response.get_json()
+    error = response.get_json()["error"]
+    assert error["code"] == code and error["reason"] == reason and error["message"].endswith(".")
+    if reason == "attributes":
+        assert error["limit"] == MAX_XML_ATTRIBUTES and error["line"] == 2
+    if reason == "term_too_long":
+        assert error["term"] == "object" and error["term_bytes"] > error["limit_bytes"] == MAX_TERM_BYTES
+    assert [o["id"] for o in client.get("/api/ontologies").get_json()["ontologies"]] == ["mixing"]
+
+
+def test_an_upload_just_within_the_term_limit_is_served_by_sparql_graph_and_search(app, client):
+    # the stored line: <http://x.org/C> <http://www.w3.org/2000/01/rdf-schema#comment> "\u0001aaa…" .
+    line = '<http://x.org/C> <http://www.w3.org/2000/01/rdf-schema#comment> "\\u0001" .'
+    length = MAX_TERM_BYTES - len(line)
+    data = (b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n"
+            b"@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .\n"
+            b'<http://x.org/C> a owl:Class ; rdfs:label "Cake" ; rdfs:comment "\x01' + b"a" * length + b'" .\n')
+    response = upload(client, data, "edge.ttl")
+    assert response.status_code == 201, response.get_json()
+    oid = response.get_json()["id"]
+    try:
+        query = "SELECT (STRLEN(?c) AS ?n) WHERE { ?s <http://www.w3.org/2000/01/rdf-schema#comment> ?c }"
+        sparql = client.post(f"/api/ontologies/{oid}/sparql", json={"query": query})
+        assert sparql.status_code == 200, sparql.get_json()
+        assert [b["n"]["value"] for b in sparql.get_json()["results"]["bindings"]] == [str(length + 1)]
+        graph = client.get(f"/api/ontologies/{oid}/graph")
+        assert graph.status_code == 200 and "http://x.org/C" in graph.get_data(as_text=True)
+        search = client.get(f"/api/ontologies/{oid}/search?q=Cake")
+        assert search.status_code == 200 and "http://x.org/C" in search.get_data(as_text=True)
+    finally:
+        app.extensions["sparql_runner"].close()
 
 
 # ---- broken and odd files

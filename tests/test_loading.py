@@ -17,9 +17,27 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import data_path
-from mixing_kb.core.errors import OntologyError, OntologyParseError, UnsafeInputError, UnsupportedFormatError
+from mixing_kb.core.errors import (
+    OntologyError,
+    OntologyParseError,
+    UnsafeInputError,
+    UnsupportedFormatError,
+    UploadTooLargeError,
+)
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
-from mixing_kb.core.ontologies.loading import FORMATS, MAX_NESTING, MAX_XML_DEPTH, Loaded, detect_format, load_bytes
+from mixing_kb.core.ontologies.loading import (
+    FORMATS,
+    MAX_NESTING,
+    MAX_TERM_BYTES,
+    MAX_XML_ATTRIBUTES,
+    MAX_XML_DEPTH,
+    MAX_XML_LITERAL_BYTES,
+    MAX_XML_NAMESPACES,
+    Loaded,
+    check_readable,
+    detect_format,
+    load_bytes,
+)
 from probes import parser_calls
 from syntaxes import PREFIXES, in_every_syntax
 
@@ -558,3 +576,188 @@ def test_a_long_list_is_one_level_however_long():
         f"_:l5000 <{rdf}rest> <{rdf}nil> .\n"
     )
     assert len(load_bytes(data.encode()).triples) == 10_002
+
+
+# ---- shapes the parsers read in more than linear time, tokens longer than they hold
+
+RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+MiB = 1024 * 1024
+
+
+def attributes_on_one_element(count: int) -> bytes:
+    """RDF/XML with one element of count attributes, rdf:about among them."""
+    attributes = " ".join(f'ex:a{i}="v{i}"' for i in range(count - 1))
+    return (f'<rdf:RDF xmlns:rdf="{RDF}" xmlns:ex="http://x.org/">\n\n'
+            f'<rdf:Description rdf:about="http://x.org/s" {attributes}/></rdf:RDF>').encode()
+
+
+def test_an_element_with_too_many_attributes_is_refused_before_parsing_naming_its_line():
+    with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
+        load_bytes(attributes_on_one_element(MAX_XML_ATTRIBUTES + 1))
+    assert not parsers
+    error = caught.value
+    assert error.fields["reason"] == "attributes" and error.fields["limit"] == MAX_XML_ATTRIBUTES
+    assert error.fields["line"] == 3 and "line 3" in error.message and str(MAX_XML_ATTRIBUTES + 1) in error.message
+    assert len(load_bytes(attributes_on_one_element(MAX_XML_ATTRIBUTES)).triples) == MAX_XML_ATTRIBUTES - 1
+
+
+def test_namespace_declarations_count_as_attributes_of_their_element():
+    declarations = "".join(f' xmlns:p{i}="http://x.org/{i}#"' for i in range(MAX_XML_ATTRIBUTES))
+    data = f'<rdf:RDF xmlns:rdf="{RDF}"{declarations}><rdf:Description rdf:about="http://x.org/s"/></rdf:RDF>'
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes(data.encode())
+    assert caught.value.fields["reason"] == "attributes" and caught.value.fields["line"] == 1
+
+
+def test_equals_signs_in_text_are_not_attributes():
+    text = "a=b " * (MAX_XML_ATTRIBUTES * 2)
+    (triple,) = load_bytes(rdf_value(text)).triples
+    assert triple.object.value == text
+
+
+def nested_scopes(levels: int, per_level: int) -> bytes:
+    """RDF/XML nesting levels descriptions, each declaring per_level namespaces, all in scope at the bottom."""
+    def declare(level):
+        return "".join(f' xmlns:n{level}x{i}="http://x.org/{level}/{i}#"' for i in range(per_level))
+
+    opening = "".join(f'<rdf:Description{declare(k)} rdf:about="http://x.org/s{k}"><rdf:value>' for k in range(levels))
+    closing = "</rdf:value></rdf:Description>" * levels
+    return f'<rdf:RDF xmlns:rdf="{RDF}">{opening}<rdf:Description rdf:about="http://x.org/end"/>{closing}</rdf:RDF>'.encode()
+
+
+def test_too_many_namespaces_in_scope_at_once_are_refused_before_parsing():
+    per_level = 50
+    levels = MAX_XML_NAMESPACES // per_level + 1
+    with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
+        load_bytes(nested_scopes(levels, per_level))
+    assert not parsers
+    assert caught.value.fields == {"format": "rdfxml", "reason": "namespaces", "limit": MAX_XML_NAMESPACES}
+    assert str(levels * per_level + 1) in caught.value.message  # rdf: as well
+
+
+def test_many_namespaces_each_in_a_small_scope_load():
+    count = MAX_XML_NAMESPACES * 3
+    body = "".join(f'<rdf:Description xmlns:q="http://x.org/q{i}#" rdf:about="http://x.org/s{i}"><q:p>v</q:p>'
+                   "</rdf:Description>" for i in range(count))
+    loaded = load_bytes(f'<rdf:RDF xmlns:rdf="{RDF}">{body}</rdf:RDF>'.encode())
+    assert {t.predicate.value for t in loaded.triples} == {f"http://x.org/q{i}#p" for i in range(count)}
+    assert len(load_bytes(nested_scopes(MAX_XML_NAMESPACES // 50, 49)).triples) == MAX_XML_NAMESPACES // 50
+
+
+def xml_literal(declarations: int, elements: int) -> bytes:
+    names = "".join(f' xmlns:p{i}="http://x.org/{i}#"' for i in range(declarations))
+    return (f'<rdf:RDF xmlns:rdf="{RDF}" xmlns:ex="http://x.org/"{names}><rdf:Description rdf:about="http://x.org/s">'
+            f'<ex:p rdf:parseType="Literal">{"<b/>" * elements}</ex:p></rdf:Description></rdf:RDF>').encode()
+
+
+def test_an_xml_literal_that_would_copy_its_namespaces_into_gigabytes_is_refused_before_parsing():
+    data = xml_literal(900, 5000)  # 27 KB of declarations copied onto each of 5000 elements: some 130 MB
+    assert len(data) < 100_000
+    with parser_calls() as parsers, pytest.raises(UnsafeInputError) as caught:
+        load_bytes(data)
+    assert not parsers
+    assert caught.value.fields == {"format": "rdfxml", "reason": "xml_literal", "limit_bytes": MAX_XML_LITERAL_BYTES}
+
+
+def test_a_small_xml_literal_keeps_its_namespaces():
+    (triple,) = load_bytes(xml_literal(3, 2)).triples
+    assert triple.object.datatype.value == RDF + "XMLLiteral"
+    assert triple.object.value.count("<b ") == 2 and triple.object.value.count('xmlns:p2="http://x.org/2#"') == 2
+
+
+TOO_LONG = 17 * MiB  # over pyoxigraph's 16 MiB buffer
+LONG_TOKENS = {
+    "turtle literal": ("x.ttl", lambda n: b'@prefix ex: <http://x.org/> .\nex:s ex:p "' + b"a" * n + b'" .\n'),
+    "turtle IRI": ("x.ttl", lambda n: b"@prefix ex: <http://x.org/> .\nex:s ex:p <http://x.org/" + b"a" * n + b"> .\n"),
+    "turtle prefixed name": ("x.ttl", lambda n: b"@prefix ex: <http://x.org/> .\nex:s ex:p ex:" + b"a" * n + b" .\n"),
+    "turtle blank node": ("x.ttl", lambda n: b"@prefix ex: <http://x.org/> .\n_:" + b"b" * n + b" ex:p ex:o .\n"),
+    "N-Triples literal": ("x.nt", lambda n: b'<http://x.org/s> <http://x.org/p> "' + b"a" * n + b'" .\n'),
+    "JSON-LD literal": ("x.jsonld", lambda n: b'{"@id": "http://x.org/s", "http://x.org/p": "' + b"a" * n + b'"}'),
+    "JSON-LD IRI": ("x.jsonld", lambda n: b'{"@id": "http://x.org/' + b"a" * n + b'", "http://x.org/p": "v"}'),
+}
+
+
+@pytest.mark.parametrize("kind", list(LONG_TOKENS))
+def test_a_token_longer_than_the_parser_holds_is_413_not_a_memory_error(kind):
+    name, make = LONG_TOKENS[kind]
+    with pytest.raises(UploadTooLargeError) as caught:
+        load_bytes(make(TOO_LONG), filename=name)
+    error = caught.value
+    assert error.status == 413 and error.fields["reason"] == "token_too_long"
+    assert error.fields["limit_bytes"] == 16 * MiB and "16 MiB" in error.message
+
+
+def test_an_rdf_xml_attribute_longer_than_libxml2_reads_is_413():
+    data = f'<rdf:RDF xmlns:rdf="{RDF}"><rdf:Description rdf:about="http://x.org/{"a" * 11_000_000}"/></rdf:RDF>'
+    with pytest.raises(UploadTooLargeError) as caught:
+        load_bytes(data.encode())
+    assert caught.value.fields["reason"] == "token_too_long" and caught.value.fields["line"] == 1
+    assert "XML_PARSE_HUGE" not in caught.value.message
+
+
+def test_long_manchester_names_and_many_entities_still_read_the_same():
+    name = "a" * 200_000
+    loaded = load_bytes(f"Prefix: ex: <http://x.org/>\nOntology: <http://x.org/o>\nClass: ex:{name}\n".encode())
+    assert named_classes(loaded.triples) == {"http://x.org/" + name}
+    entities = "".join(f'<!ENTITY e{i} "v{i}">' for i in range(3000))
+    body = "".join(f'<rdf:Description rdf:about="http://x.org/s{i}"><rdf:value>&e{i}; &amp; &#38;</rdf:value>'
+                   "</rdf:Description>" for i in range(3000))
+    loaded = load_bytes(f'<?xml version="1.0"?><!DOCTYPE rdf:RDF [{entities}]><rdf:RDF xmlns:rdf="{RDF}">{body}'
+                        "</rdf:RDF>".encode())
+    assert {(t.subject.value, t.object.value) for t in loaded.triples} == {
+        (f"http://x.org/s{i}", f"v{i} & &") for i in range(3000)}
+
+
+@pytest.mark.parametrize("opener", ["<!--", "<?x ", "<!DOCTYPE x ["])
+def test_a_head_full_of_unclosed_markup_is_still_told_apart(opener):
+    with pytest.raises(UnsupportedFormatError):
+        detect_format(b'<?xml version="1.0"?>' + opener.encode() * 5000)
+
+
+def write_ntriples(path, triples) -> None:
+    with open(path, "wb") as f:
+        ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES)
+
+
+S, P = ox.NamedNode("http://x.org/s"), ox.NamedNode("http://x.org/p")
+
+
+@pytest.mark.parametrize("obj, role, size", [
+    (ox.Literal("\x01" * (MAX_TERM_BYTES // 6 + 1)), "object", 6 * (MAX_TERM_BYTES // 6 + 1) + 2),  # as \u0001
+    (ox.Literal("é" * (MAX_TERM_BYTES // 2), language="fr"), "object", MAX_TERM_BYTES + 2),
+    (ox.NamedNode("http://x.org/" + "a" * MAX_TERM_BYTES), "object", MAX_TERM_BYTES + 15),
+])
+def test_a_triple_too_long_to_read_back_is_refused_naming_its_term(tmp_path, obj, role, size):
+    triples = [ox.Triple(S, P, ox.Literal("short"))] * 3 + [ox.Triple(S, P, obj), ox.Triple(S, P, S)]
+    write_ntriples(tmp_path / "data.nt", triples)
+    with pytest.raises(UploadTooLargeError) as caught:
+        check_readable(tmp_path / "data.nt", triples)
+    error = caught.value
+    assert error.fields["reason"] == "term_too_long" and error.fields["term"] == role
+    assert error.fields["term_bytes"] == size and error.fields["limit_bytes"] == MAX_TERM_BYTES
+    assert f"{size:,} bytes" in error.message and "<http://x.org/s>" in error.message
+
+
+def test_a_blank_node_subject_too_long_is_named_as_such(tmp_path):
+    triples = [ox.Triple(ox.BlankNode("b" * MAX_TERM_BYTES), P, S)]
+    write_ntriples(tmp_path / "data.nt", triples)
+    with pytest.raises(UploadTooLargeError) as caught:
+        check_readable(tmp_path / "data.nt", triples)
+    assert caught.value.fields["term"] == "subject" and caught.value.fields["term_bytes"] == MAX_TERM_BYTES + 2
+    assert "blank node" in caught.value.message
+
+
+def test_a_triple_just_within_the_limit_is_readable_and_reads_back(tmp_path):
+    # the line: <http://x.org/s> <http://x.org/p> "…" . with the literal filling it to the limit
+    value = "\x01" + "a" * (MAX_TERM_BYTES - len('<http://x.org/s> <http://x.org/p> "\\u0001" .'))
+    triples = [ox.Triple(S, P, ox.Literal(value)), ox.Triple(S, P, S)]
+    write_ntriples(tmp_path / "data.nt", triples)
+    assert max(len(line) for line in (tmp_path / "data.nt").read_bytes().split(b"\n")) == MAX_TERM_BYTES
+    check_readable(tmp_path / "data.nt", triples)
+    assert [q.triple for q in ox.parse(path=str(tmp_path / "data.nt"), format=ox.RdfFormat.N_TRIPLES)] == triples
+
+
+@pytest.mark.parametrize("first", ["<http://x.org/" + "a" * 20_000 + ">", "_:" + "b" * 20_000])
+def test_n_triples_whose_first_term_outgrows_the_sniffed_head_load_without_a_name(first):
+    loaded = load_bytes(f"{first} <http://x.org/p> <http://x.org/o> .\n".encode())
+    assert loaded.format == "ntriples" and len(loaded.triples) == 1

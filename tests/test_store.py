@@ -10,8 +10,10 @@ import pyoxigraph as ox
 import pytest
 
 from conftest import data_path
-from mixing_kb.core.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError
+from mixing_kb.core.errors import OntologyLockedError, OntologyNotFoundError, OntologyParseError, UploadTooLargeError
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+from mixing_kb.core.ontologies.loading import MAX_TERM_BYTES
+from mixing_kb.core.ontologies.sparql import SparqlRunner
 from mixing_kb.core.ontologies.store import OntologyStore, Record
 
 TURTLE = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
@@ -202,3 +204,45 @@ def test_concurrent_adds_and_reads_are_safe(store):
     assert errors == []
     assert len({r.id for r in records}) == 8
     assert len(store.list()) == 9
+
+
+# ---- what is accepted reads back
+
+RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+CONTROL_LITERAL = b'@prefix ex: <http://x.org/> .\nex:s ex:p "' + b"\x01" * 3_500_000 + b'" .\n'
+XML_LITERAL = (f'<rdf:RDF xmlns:rdf="{RDF}" xmlns:ex="http://x.org/"><rdf:Description rdf:about="http://x.org/s">'
+               "<ex:p>").encode() + b"a" * 17_000_000 + b"</ex:p></rdf:Description></rdf:RDF>"
+
+
+@pytest.mark.parametrize("data, name, size", [
+    (CONTROL_LITERAL, "control.ttl", 6 * 3_500_000 + 2),  # each \x01 stored as \u0001
+    (XML_LITERAL, "long.rdf", 17_000_000 + 2),
+])
+def test_an_upload_whose_stored_line_could_not_be_read_back_is_refused_and_leaves_nothing(store, data, name, size):
+    store.list()  # the bundled ontology's folder made first, so only the upload could add one
+    before = sorted(os.listdir(store.root))
+    with pytest.raises(UploadTooLargeError) as caught:
+        store.add(data, filename=name)
+    error = caught.value
+    assert error.status == 413 and error.fields["reason"] == "term_too_long"
+    assert error.fields["term"] == "object" and error.fields["term_bytes"] == size
+    assert error.fields["limit_bytes"] == MAX_TERM_BYTES and "a literal" in error.message
+    assert sorted(os.listdir(store.root)) == before
+
+
+def test_an_upload_just_within_the_limit_reads_back_through_the_store_and_sparql(store):
+    # one line of the stored copy: <http://x.org/s> <http://x.org/p> "\u0001aaa…" .
+    length = MAX_TERM_BYTES - len('<http://x.org/s> <http://x.org/p> "\\u0001" .')
+    data = b'@prefix ex: <http://x.org/> .\nex:s ex:p "\x01' + b"a" * length + b'" .\nex:s a ex:C .\n'
+    record = store.add(data, filename="edge.ttl")
+    path = store.ntriples_path(record.id)
+    assert max(len(line) for line in path.read_bytes().split(b"\n")) == MAX_TERM_BYTES
+    fresh = OntologyStore(store.root, bundled=DEFAULT_ONTOLOGY)  # from the file, not the upload's cache
+    literal = next(t.object for t in fresh.triples(record.id) if isinstance(t.object, ox.Literal))
+    assert literal.value == "\x01" + "a" * length
+    runner = SparqlRunner(workers=1)
+    try:
+        answer = runner.run(path, "SELECT (STRLEN(?o) AS ?n) WHERE { ?s <http://x.org/p> ?o }", timeout_s=60)
+    finally:
+        runner.close()
+    assert [row["n"]["value"] for row in answer["results"]["bindings"]] == [str(length + 1)]

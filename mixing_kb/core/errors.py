@@ -15,8 +15,8 @@
     ├── OntologyError                an uploaded ontology or a question about one
     │   ├── UnsupportedFormatError   not a syntax we read (415 unsupported_format)
     │   ├── OntologyParseError       a syntax we read, but broken (422 parse_error, with format and line)
-    │   ├── UnsafeInputError         entity bombs, external entities or DTDs (422 unsafe_input)
-    │   ├── UploadTooLargeError      over the configured size (413 too_large)
+    │   ├── UnsafeInputError         entity bombs, external entities, slow shapes (422 unsafe_input, with reason)
+    │   ├── UploadTooLargeError      over the configured size or a parser's limits (413 too_large, with reason)
     │   ├── OntologyNotFoundError    no ontology with that id (404 ontology_not_found)
     │   ├── OntologyLockedError      the bundled ontology cannot be deleted (409 ontology_locked)
     │   ├── QueryError               a SPARQL query that does not parse (400 invalid_query)
@@ -193,14 +193,14 @@ class OntologyParseError(OntologyError):
 
 
 class UnsafeInputError(OntologyError):
-    """The file asks for something refused on purpose: entity expansion, external entities, DTDs."""
+    """The file asks for something refused on purpose: entity expansion, external entities, DTDs, slow shapes."""
 
     status = 422
     code = "unsafe_input"
 
 
 class UploadTooLargeError(OntologyError):
-    """The upload is larger than the configured limit."""
+    """The upload, or a term or token in it, is larger than a limit: the configured size, or what the parsers hold."""
 
     status = 413
     code = "too_large"

@@ -8,6 +8,26 @@ The syntax is recognised by content first and by file name second; when the firs
 parse, the other syntaxes of its family are tried. Nothing is ever fetched: not owl:imports, not
 DTDs, not external entities, not remote JSON-LD contexts. XML inputs are refused before parsing when
 their DOCTYPE asks for anything but small internal entities, which are expanded here, bounded.
+
+Every check before the parsers runs in time linear in the file, and shapes the parsers themselves
+read in more than linear time are refused before they run. The limits, none of which a real ontology
+comes near:
+
+- MAX_NESTING (64) levels of brackets, class expressions or blank nodes; MAX_XML_DEPTH (256) XML
+  levels for RDF/XML (422 unsafe_input, reason "nesting");
+- MAX_XML_ATTRIBUTES (1000) attributes on one RDF/XML element, namespace declarations included,
+  and MAX_XML_NAMESPACES (1000) declarations in scope at once (reasons "attributes" and
+  "namespaces"): pyoxigraph's time grows with their square, or with their number on every element;
+- MAX_XML_LITERAL_BYTES (16 MiB) of namespace declarations copied into XML literals (reason
+  "xml_literal");
+- entities: MAX_ENTITY_BYTES (64 KB) each, MAX_ENTITIES_BYTES (1 MB) in all, MAX_ENTITY_NESTING (16)
+  levels (reason "entity_expansion");
+- MAX_TOKEN_BYTES (16 MiB, pyoxigraph's buffer) of one token in the text syntaxes and
+  MAX_XML_TOKEN_BYTES (10 MB, libxml2's) of one XML name or attribute value, and a parser out of
+  memory (413 too_large, reasons "token_too_long" and "memory");
+- MAX_TERM_BYTES (8 MiB) of one line of the stored N-Triples copy, checked by check_readable on the
+  file as written (413 too_large, reason "term_too_long"): pyoxigraph reads back at most 16 MiB of
+  one term, so a longer one would store an upload that no query could read.
 """
 
 from __future__ import annotations
@@ -290,6 +310,7 @@ _TURTLE = re.compile(r"^[ \t]*(?:@prefix|@base)\b|^[ \t]*(?:PREFIX|BASE)\s", re.
 _N3 = re.compile(r"=>|<=|@forAll|@forSome|@keywords")
 _TRIG = re.compile(r"^[ \t]*(?:GRAPH\s+)?(?:<[^>\s]*>|[\w.-]*:[\w.-]*|_:\S+)?\s*\{", re.M | re.I)
 _NTRIPLES = re.compile(r'(?:<[^>\s]*>|_:\S+)[ \t]+<[^>\s]*>[ \t]+(?:<[^>\s]*>|_:\S+|")')
+_ONE_LONG_TERM = re.compile(r"(?:<[^>\s]*+|_:\S*+)\Z")  # the head ends inside the first IRI or label
 _LITERALS_IRIS_COMMENTS = re.compile(r'"(?:[^"\\\n]|\\.)*"|<[^<>\s]*>|#[^\n]*')
 _TURTLE_START = re.compile(r"(?:<[^>\s]*>|_:\S+|[A-Za-z][\w.-]*:\S|\[|\()")
 
@@ -301,8 +322,8 @@ def _sniff(data: bytes) -> str | None:
     skipped = _COMMENT_LINES.match(data, 0, 256 * 1024)  # matches always, if only the empty string
     start = skipped.end() if skipped else 0
     text = data[start:start + _HEAD].decode("utf-8", "replace")
-    if _NTRIPLES.match(text):
-        return "ntriples"
+    if _NTRIPLES.match(text) or _ONE_LONG_TERM.match(text):
+        return "ntriples"  # or the rest of its family, tried after it
     if _XML_START.match(text):
         return _sniff_xml(data[:start + _HEAD].decode("utf-8", "replace"))
     if text.startswith("{"):
@@ -704,6 +725,8 @@ def _check_namespaces(data: bytes, fmt: str) -> None:
     """Refuse more than MAX_XML_NAMESPACES declarations in scope at once, and XML literals that copy
     more than MAX_XML_LITERAL_BYTES of them; both make pyoxigraph's time or output grow as a product.
     """
+    if b"parseType" not in data and data.count(b"xmlns") <= MAX_XML_NAMESPACES:
+        return
     declared = [len(m) for m in _NAMESPACE.findall(data)]
     literals = b"parseType" in data and sum(declared) * data.count(b"<") > MAX_XML_LITERAL_BYTES
     if len(declared) <= MAX_XML_NAMESPACES and not literals:
