@@ -666,6 +666,7 @@ def _check_xml_fast(data: bytes, fmt: str) -> None:
 _MANY_EQUALS = re.compile(rb"<(?>(?:[^<=]*+=){%d})" % (MAX_XML_ATTRIBUTES + 1))
 _ATTRIBUTE = re.compile(rb"""[\s"'][^\s<>=/"']++\s*+=\s*+(?:"[^"<]*+"|'[^'<]*+')""")
 _TAG = re.compile(rb"""<[^\s<>!?/]++(?:[^<>"']++|"[^"<]*+"|'[^'<]*+')*+""")
+_XML_LITERAL = re.compile(rb"""parseType\s*+=\s*+["']Literal["']""")
 _NAMESPACE = re.compile(rb"""\sxmlns(?::[^\s=<>]*+)?\s*+=\s*+(?:"[^"<]*+"|'[^'<]*+')""")
 
 
@@ -725,10 +726,11 @@ def _check_namespaces(data: bytes, fmt: str) -> None:
     """Refuse more than MAX_XML_NAMESPACES declarations in scope at once, and XML literals that copy
     more than MAX_XML_LITERAL_BYTES of them; both make pyoxigraph's time or output grow as a product.
     """
-    if b"parseType" not in data and data.count(b"xmlns") <= MAX_XML_NAMESPACES:
+    literal = b"Literal" in data and _XML_LITERAL.search(data) is not None
+    if not literal and data.count(b"xmlns") <= MAX_XML_NAMESPACES:
         return
     declared = [len(m) for m in _NAMESPACE.findall(data)]
-    literals = b"parseType" in data and sum(declared) * data.count(b"<") > MAX_XML_LITERAL_BYTES
+    literals = literal and sum(declared) * data.count(b"<") > MAX_XML_LITERAL_BYTES
     if len(declared) <= MAX_XML_NAMESPACES and not literals:
         return  # the bounds over the whole file hold, so they hold in every scope: no need to follow them
     scopes = _Scopes()
