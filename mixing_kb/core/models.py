@@ -51,6 +51,8 @@ FORMATS = MappingProxyType({
     "obo": "OBO flat file format",
 })
 VIEWS = ("classes", "individuals", "properties")
+MAX_GRAPH_DEPTH = 3
+MAX_GRAPH_LIMIT = 5000
 MAX_TRIPLES = 200
 
 Name = Annotated[str, Strict(), StringConstraints(min_length=1, max_length=MAX_NAME, pattern=NOT_BLANK)]
@@ -464,7 +466,13 @@ class GraphQuery(BaseModel):
         WithJsonSchema({"type": "string", "pattern": f"^(({_VIEW_NAMES})(,({_VIEW_NAMES}))*)?$"}),
     ] = Field("", validate_default=True,
               description="Comma-separated extra views: individuals, properties (classes are always shown; "
-                          "empty means classes only).")
+                          "empty means classes only). Whole graphs only: a part shows classes.")
+    focus: str | None = Field(None, min_length=1, max_length=2000,
+                              description="A class IRI: answer with its neighbourhood instead of the whole graph.")
+    depth: int = Field(1, ge=1, le=MAX_GRAPH_DEPTH, description="How many steps from the focus.")
+    limit: int = Field(300, ge=1, le=MAX_GRAPH_LIMIT,
+                       description="At most this many classes in a part (the top of the hierarchy or a "
+                                   "neighbourhood); the class expressions drawn bring their own nodes.")
 
 
 class SearchQuery(BaseModel):
@@ -541,13 +549,25 @@ class GraphStats(_Answer):
     edges: int
 
 
+class LeftOut(_Answer):
+    """What a partial graph leaves out."""
+
+    classes: int = Field(ge=0, description="Named classes of the ontology not in this answer.")
+    over_limit: int = Field(ge=0, description="Classes of the part asked for that the limit kept out.")
+
+
 class Graph(_Answer):
     """Nodes with server-computed positions, edges, the groups for a legend, and stats."""
 
     nodes: list[VisNode]
     edges: list[VisEdge]
     groups: dict[str, Group]
-    stats: GraphStats
+    stats: GraphStats = Field(description="triples and classes count the whole ontology; nodes and edges this answer.")
+    partial: bool = Field(False, description="True for a part: the top of the hierarchy of an ontology too big to "
+                                             "show whole, or the neighbourhood of a focus.")
+    focus: str | None = Field(None, description="The class the part is centred on (a part only; none for the top).")
+    depth: int | None = Field(None, ge=0, le=MAX_GRAPH_DEPTH, description="Its depth (0 for the top).")
+    left_out: LeftOut | None = Field(None, description="A part only: what it leaves out.")
 
 
 class Brief(_Answer):

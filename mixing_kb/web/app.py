@@ -47,6 +47,8 @@ def create_app(test_config: dict | None = None) -> Flask:
         SIM_WORKERS=1,
         SIM_MAX_QUEUED=8,
         SIM_TIMEOUT_S=120.0,
+        CACHE_MB=512,  # per worker: a quarter for parsed triples, the rest for graphs, indexes and their JSON
+        GRAPH_MAX_TRIPLES=250_000,
     )
     if test_config is None:
         app.config.from_pyfile("config.py", silent=True)
@@ -63,10 +65,13 @@ def create_app(test_config: dict | None = None) -> Flask:
 
     app.extensions["mixing_engine"] = mixing_kb.engine(Path(app.config["ONTOLOGY"]))
     app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])
+    cache = int(app.config["CACHE_MB"] * 2**20)
     app.extensions["ontology_store"] = OntologyStore(
-        Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
+        Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"]), cache_bytes=cache // 4
     )
-    app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"])
+    app.extensions["ontology_explorer"] = Explorer(
+        app.extensions["ontology_store"], max_bytes=cache - cache // 4, max_triples=app.config["GRAPH_MAX_TRIPLES"]
+    )
     app.extensions["simulation_jobs"] = SimulationJobs(
         Path(app.instance_path) / "simulations", workers=app.config["SIM_WORKERS"],
         max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],

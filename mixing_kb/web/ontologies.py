@@ -89,8 +89,9 @@ def delete_ontology(ontology_id: str):
 
 @bp.get("/<ontology_id>/graph")
 def ontology_graph(ontology_id: str):
-    views = query(GraphQuery).views
-    graph = _explored(ontology_id).graph_json(tuple({"classes", *views}))
+    asked = query(GraphQuery)
+    graph = _explored(ontology_id).graph_json(tuple({"classes", *asked.views}), focus=asked.focus,
+                                              depth=asked.depth, limit=asked.limit)
     return current_app.response_class(graph, mimetype="application/json")
 
 

@@ -99,7 +99,14 @@ OPERATIONS = (
               "The compact graph in vis-network's shape: named classes, class expressions as AND/OR/NOT/ONE OF "
               "nodes, restrictions as labelled edges, never a blank node.",
               (200, "Nodes with server-computed positions, edges, the groups for a legend, and stats.", m.Graph),
-              query=m.GraphQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404)),
+              query=m.GraphQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404),
+              description="An ontology whose graph uses more than 250,000 triples (GRAPH_MAX_TRIPLES) is not "
+                          "built whole: it answers with a part, `partial: true`, the top of its class hierarchy "
+                          "(Thing, the root classes and their direct subclasses, at most `limit` classes) with "
+                          "counts of what is left out. `focus` (a class IRI) with `depth` (1-3) answers with that "
+                          "class's neighbourhood instead, for any ontology: its superclasses and subclasses, the "
+                          "classes its expressions name and those whose expressions name it, with those "
+                          "expressions as AND/OR/NOT nodes and the edges between them."),
     Operation("/api/ontologies/{id}/search", "get", "search",
               "Named classes matching q, best first (exact, prefix, word, then fuzzy), each with its parents and "
               "children.", (200, "The hits.", m.SearchResults), query=m.SearchQuery, parameters=(ONTOLOGY_ID,),

@@ -1,4 +1,8 @@
-"""Per-ontology compact graphs, search indexes and query builders, built once and kept in an LRU."""
+"""Per-ontology graphs, search indexes and query builders, built once and kept in LRUs bounded by bytes.
+
+An ontology whose graph would use more than max_triples triples is never built whole: its graph
+answers are parts built on demand from a compact index of its triples (see neighbourhood.py).
+"""
 
 from __future__ import annotations
 
@@ -6,66 +10,131 @@ from dataclasses import dataclass, field
 
 import orjson
 
-from ..cache import Cache
+from ..cache import Cache, release_memory
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
+from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
 from .query_builder import QueryBuilder
 from .search import ClassIndex
 
-__all__ = ["Explorer", "Explored"]
+__all__ = ["Explorer", "Explored", "GRAPH_MAX_TRIPLES"]
+
+# Above this many triples that the graph uses (classes, hierarchy, class expressions, labels: not the
+# other annotations), the whole graph is not built: some 1.2 kB a triple with its search index, query
+# builder and JSON, so 250,000 of them take about 300 MB.
+GRAPH_MAX_TRIPLES = 250_000
+# Measured with tracemalloc (benchmarks/memory.py --weights): a whole graph with its search index and
+# query builder holds 900-1,100 bytes a node or edge (SOMA-HOME 1,000, general_import 940, 20,000
+# synthetic classes 1,060); the classes kept for search of a graph too big to build, 400 bytes a class.
+BYTES_PER_ELEMENT = 1100
+BYTES_PER_CLASS = 400
 
 
 @dataclass
 class Explored:
     """Everything the graph, search and query builder endpoints need for one ontology."""
 
-    graph: OntologyGraph
+    graph: OntologyGraph | None  # None when the ontology is too big to build whole
     index: ClassIndex
-    builder: QueryBuilder
-    _json: dict[tuple[str, ...], bytes] = field(default_factory=dict)
-    _positions: dict[str, tuple[float, float]] | None = None
+    builder: QueryBuilder | PartQueryBuilder
+    hood: Neighbourhood | None = None
+    key: tuple = ()
+    json: Cache | None = None  # the serialised whole graphs, shared by the explorer's ontologies
+    _positions: dict[str, tuple[float, float]] | None = field(default=None, repr=False)
 
-    def graph_json(self, views: tuple[str, ...] = ("classes",)) -> bytes:
-        """The vis-network JSON of the graph with server-computed positions, serialised once per set of views."""
-        key = tuple(sorted(set(views)))
-        if key not in self._json:
-            data = self.graph.to_vis(views=key)
-            positions = self.positions()
-            for node in data["nodes"]:
-                xy = positions.get(node["id"])
-                if xy is not None:
-                    node["x"], node["y"] = xy
-            self._json[key] = orjson.dumps(data)
-        return self._json[key]
+    @property
+    def partial(self) -> bool:
+        return self.graph is None
+
+    def graph_json(self, views: tuple[str, ...] = ("classes",), *, focus: str | None = None, depth: int = 1,
+                   limit: int = DEFAULT_LIMIT) -> bytes:
+        """The vis-network JSON: the whole graph, or for a focus (or a graph too big) the part asked for."""
+        if focus is not None or self.graph is None:
+            if self.hood is None:
+                raise ValueError("This ontology was explored without its index.")
+            part = self.hood.around(focus, depth=depth, limit=limit) if focus else self.hood.top(limit=limit)
+            return orjson.dumps(part)
+        key = (self.key, tuple(sorted(set(views))))
+        if self.json is None:
+            return self._whole_json(key[1])
+        return self.json.get_or_build(key, lambda: self._whole_json(key[1]))
+
+    def _whole_json(self, views: tuple[str, ...]) -> bytes:
+        assert self.graph is not None
+        data = self.graph.to_vis(views=views)
+        positions = self.positions()
+        for node in data["nodes"]:
+            xy = positions.get(node["id"])
+            if xy is not None:
+                node["x"], node["y"] = xy
+        data["partial"] = False
+        return orjson.dumps(data)
 
     def positions(self) -> dict[str, tuple[float, float]]:
         if self._positions is None:
+            assert self.graph is not None
             self._positions = radial_layout(self.graph)
         return self._positions
 
+    @property
+    def nbytes(self) -> int:
+        """An estimate of the memory this holds, from the measured constants above."""
+        size = self.hood.index.nbytes if self.hood is not None else 0
+        if self.graph is not None:
+            return size + BYTES_PER_ELEMENT * (len(self.graph.nodes) + len(self.graph.edges))
+        return size + BYTES_PER_CLASS * len(self.index.ids)
+
 
 class Explorer:
-    """Builds and caches the Explored of each ontology in a store, keyed by id and version."""
+    """Builds and caches the Explored of each ontology in a store, keyed by id and version, within max_bytes."""
 
-    def __init__(self, store, *, size: int = 8, max_elements: int = 400_000) -> None:
+    def __init__(self, store, *, size: int = 8, max_bytes: int = 384 << 20,
+                 max_triples: int = GRAPH_MAX_TRIPLES) -> None:
         self.store = store
         self.size = size
-        # weighed by nodes and edges, some 1.5 kB each with their index and JSON: 400,000 fill about 600 MB
-        self._cache: Cache[tuple, Explored] = Cache(
-            size, maxweight=max_elements, weigh=lambda e: len(e.graph.nodes) + len(e.graph.edges)
-        )
+        self.max_triples = max_triples
+        # three quarters for graphs and indexes, one for their JSON; a graph alone over the budget is
+        # still kept (rebuilding it at every request would cost more), which the threshold bounds
+        self._cache: Cache[tuple, Explored] = Cache(size, maxweight=max_bytes * 3 // 4, weigh=lambda e: e.nbytes)
+        self._json: Cache[tuple, bytes] = Cache(4 * size, maxweight=max_bytes // 4, weigh=len, keep_oversized=False)
 
     def get(self, ontology_id: str) -> Explored:
         """The explored ontology; raises the store's OntologyNotFoundError for unknown ids."""
         record = self.store.get(ontology_id)
         key = (ontology_id, getattr(record, "created", None))
-        return self._cache.get_or_build(key, lambda: self._explore(ontology_id))  # one build per key at a time
+        return self._cache.get_or_build(key, lambda: self._explore(ontology_id, key, record))
 
     def forget(self, ontology_id: str) -> None:
+        """Drop everything kept of an ontology, and give the memory it held back to the OS."""
         self._cache.discard(lambda key: key[0] == ontology_id)
+        self._json.discard(lambda key: key[0][0] == ontology_id)
+        release_memory()
 
-    def _explore(self, ontology_id: str) -> Explored:
-        graph = build_graph(self.store.triples(ontology_id), groups="mixing" if ontology_id == "mixing" else None)
-        return Explored(graph, ClassIndex(graph), QueryBuilder(graph))
+    def holds(self, ontology_id: str) -> bool:
+        """Whether anything of the ontology is kept."""
+        with self._cache._lock, self._json._lock:
+            return any(k[0] == ontology_id for k in self._cache._entries) or any(
+                k[0][0] == ontology_id for k in self._json._entries)
 
-
+    def _explore(self, ontology_id: str, key: tuple, record) -> Explored:
+        groups = "mixing" if ontology_id == "mixing" else None
+        stats = getattr(record, "stats", None) or {}
+        try:
+            if stats.get("triples", 0) <= self.max_triples:
+                triples = self.store.triples(ontology_id)
+                index = TripleIndex(triples)
+            else:  # read as a stream: the triples of a big ontology are never all in memory at once
+                triples = None
+                index = TripleIndex.read(self.store.ntriples_path(ontology_id))
+            if len(index) <= self.max_triples:
+                graph = build_graph(triples if triples is not None else self.store.triples(ontology_id),
+                                    groups=groups)
+                del triples
+                return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
+                                key, self._json)
+            del triples
+            hood = Neighbourhood(index)
+            classes = skeleton(index)
+            return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)
+        finally:
+            release_memory()  # the parse and the build leave much garbage behind

@@ -97,13 +97,16 @@ class OntologyStore:
         *,
         bundled: str | os.PathLike = DEFAULT_ONTOLOGY,
         cache_size: int = 8,
-        cache_triples: int = 3_000_000,
+        cache_bytes: int = 128 << 20,
     ) -> None:
         self.root = Path(root)
         self.bundled = Path(bundled)
         self.root.mkdir(parents=True, exist_ok=True)
-        # about 160 bytes a triple: 3 million fill some 500 MB
-        self._cache: Cache[str, tuple[ox.Triple, ...]] = Cache(cache_size, maxweight=cache_triples, weigh=len)
+        # 280 bytes a triple, by RSS on a million (tracemalloc sees 184: the rest is pyoxigraph's own);
+        # the triples of an ontology bigger than the budget are read again rather than kept
+        self._cache: Cache[str, tuple[ox.Triple, ...]] = Cache(
+            cache_size, maxweight=cache_bytes, weigh=lambda triples: 280 * len(triples), keep_oversized=False
+        )
         self._lock = threading.Lock()
         self._bundled_record: Record | None = None
         self._bundled_version: tuple[int, int] | None = None
