@@ -1,11 +1,11 @@
 """Memory of the production setup under a big upload: each worker's RSS before, after the graph, after delete.
 
-Starts `mixing-kb serve` (gunicorn, 2 gthread workers) on a free loopback port with its instance folder
-in a temporary directory, uploads a synthetic N-Triples ontology of about a million triples (made here,
-under the 100 MB upload limit), asks for its graph, deletes it, and prints the time and size of the graph
-answer and every worker's RSS (VmRSS in /proc/<pid>/status of gunicorn's children) at each step. The
-baseline is the same ontology's whole graph built the old way in this process: build_graph, to_vis,
-orjson, timed and sized the same way.
+Starts `mixing-kb serve` (gunicorn, 2 gthread workers; the console script's main, from this checkout)
+on a free loopback port with its instance folder in a temporary directory, uploads a synthetic N-Triples
+ontology of about a million triples (made here, under the 100 MB upload limit), asks for its graph and a
+neighbourhood, deletes it, and prints the time and size of the graph answer and every worker's RSS (VmRSS
+in /proc/<pid>/status of gunicorn's children) at each step. The baseline is the same ontology's whole
+graph built the old way in this process: parse, build_graph, to_vis, orjson, timed and sized the same way.
 
     python benchmarks/memory.py                   # about 1M triples
     python benchmarks/memory.py --classes 20000   # smaller
@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import gc
 import http.client
-import io
 import json
 import os
 import socket
@@ -28,6 +27,7 @@ import time
 import tracemalloc
 import uuid
 from pathlib import Path
+from urllib.parse import quote
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -35,15 +35,23 @@ REAL = ROOT / "tests" / "data" / "ontologies"
 
 
 def ntriples(classes: int) -> bytes:
-    """A synthetic ontology (mixing_kb.core.ontologies.synthetic) as N-Triples: about 16 triples a class."""
+    """A synthetic ontology (mixing_kb.core.ontologies.synthetic) as N-Triples, about 16 triples a class,
+    its blank nodes named _:b1, _:b2… so that a million triples fit the upload limit of 100 MB."""
     import pyoxigraph as ox
 
     from mixing_kb.core.ontologies.synthetic import generate
 
-    quads = ox.parse(generate(classes), format=ox.RdfFormat.RDF_XML)
-    out = io.BytesIO()
-    ox.serialize((q.triple for q in quads), out, ox.RdfFormat.N_TRIPLES)
-    return out.getvalue()
+    blanks: dict[str, str] = {}
+    lines = []
+    for quad in ox.parse(generate(classes), format=ox.RdfFormat.RDF_XML):
+        parts = []
+        for term in (quad.subject, quad.predicate, quad.object):
+            if isinstance(term, ox.BlankNode):
+                parts.append(blanks.setdefault(term.value, f"_:b{len(blanks)}"))
+            else:
+                parts.append(str(term))
+        lines.append(" ".join(parts) + " .\n")
+    return "".join(lines).encode()
 
 
 # ---------------------------------------------------------------- the server
@@ -119,12 +127,15 @@ def _rss(pids: list[int]) -> list[float]:
     return [round(_rss_mb(p), 1) for p in pids]
 
 
+_SCRIPT = "import sys; from mixing_kb.web.console import main; sys.argv[0] = 'mixing-kb'; main()"  # the script
+
+
 def serve_and_measure(data: bytes, workers: int = 2) -> dict:
     port = _free_port()
     with tempfile.TemporaryDirectory() as instance:
         env = dict(os.environ, MIXING_INSTANCE_PATH=instance, PYTHONPATH=str(ROOT))
         server = subprocess.Popen(
-            [sys.executable, "-m", "mixing_kb.web.console", "serve", "--port", str(port), "--workers", str(workers)],
+            [sys.executable, "-c", _SCRIPT, "serve", "--port", str(port), "--workers", str(workers)],
             env=env, cwd=instance, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         )
         try:
@@ -144,7 +155,8 @@ def serve_and_measure(data: bytes, workers: int = 2) -> dict:
                 graphs.append((seconds, len(graph)))
             steps["after graph"] = _rss(pids)
             focus = json.loads(graph)["nodes"][1]["id"]
-            status, near, near_s = _request(port, "GET", f"/api/ontologies/{oid}/graph?focus={focus}&depth=2")
+            path = f"/api/ontologies/{oid}/graph?focus={quote(focus, safe='')}&depth=2"
+            status, near, near_s = _request(port, "GET", path)
             if status != 200:
                 raise SystemExit(f"focus: {status} {near[:300]!r}")
             steps["after focus"] = _rss(pids)
@@ -212,13 +224,13 @@ def weights(classes: int) -> None:
           f"{'rows':>8} {'terms':>7} {'index MB':>9} {'estimate':>9} {'B/class':>8}")
     for name, data in cases:
         triples = load_bytes(data, filename=name if name.endswith(".owl") else "x.nt").triples
-        kept, tuple_bytes = _traced(lambda: tuple(ox.Triple(t.subject, t.predicate, t.object) for t in triples))
+        kept, tuple_bytes = _traced(lambda ts=triples: tuple(ox.Triple(t.subject, t.predicate, t.object) for t in ts))
         del kept
-        explored, graph_bytes = _traced(lambda: _whole(triples, build_graph, Explored, ClassIndex, QueryBuilder))
+        explored, graph_bytes = _traced(lambda ts=triples: _whole(ts, build_graph, Explored, ClassIndex, QueryBuilder))
         elements = len(explored.graph.nodes) + len(explored.graph.edges)
         del explored
-        index, index_bytes = _traced(lambda: TripleIndex(triples))
-        sk, sk_bytes = _traced(lambda: ClassIndex(skeleton(index)))
+        index, index_bytes = _traced(lambda ts=triples: TripleIndex(ts))
+        sk, sk_bytes = _traced(lambda i=index: ClassIndex(skeleton(i)))
         print(f"{name:28} {len(triples):8} {tuple_bytes / len(triples):9.0f} {elements:9} "
               f"{graph_bytes / elements:10.0f} {len(index):8} {len(index.named):7} {index_bytes / 1e6:9.1f} "
               f"{index.nbytes / 1e6:9.1f} {sk_bytes / max(1, len(sk.ids)):8.0f}")

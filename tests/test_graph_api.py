@@ -167,3 +167,126 @@ def test_deleting_an_ontology_forgets_its_graph(client):
     assert client.get(f"/api/ontologies/{oid}/graph").status_code == 200
     assert client.delete(f"/api/ontologies/{oid}").status_code == 204
     assert client.get(f"/api/ontologies/{oid}/graph").status_code == 404
+
+
+# ---- ontologies too big to show whole, and neighbourhoods
+
+
+@pytest.fixture
+def big_client(tmp_path):
+    from app import create_app
+    from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
+
+    app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "big"),
+                      "GRAPH_MAX_TRIPLES": 5000})
+    return app, app.test_client()
+
+
+def _upload_bytes(client, data: bytes, name: str) -> dict:
+    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), name)},
+                           content_type="multipart/form-data")
+    assert response.status_code == 201, response.get_json()
+    return response.get_json()
+
+
+def test_a_graph_over_the_threshold_answers_with_the_top_of_its_hierarchy(big_client, validate):
+    import rdflib
+    from rdflib import OWL, RDF, RDFS, URIRef
+
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    _, client = big_client
+    data = generate(2000, seed=5)
+    rdf = rdflib.Graph()
+    rdf.parse(data=data, format="xml")
+    classes = {s for s in rdf.subjects(RDF.type, OWL.Class) if isinstance(s, URIRef)}
+    roots = {c for c in classes if not any(isinstance(o, URIRef) and o != c for o in rdf.objects(c, RDFS.subClassOf))}
+    children = {s for r in roots for s in rdf.subjects(RDFS.subClassOf, r) if s in classes and s != r}
+    oid = _upload_bytes(client, data, "big.owl")["id"]
+    graph = _graph(client, oid)
+    validate(graph, "Graph")
+    _check(graph)
+    shown = {n["id"] for n in graph["nodes"] if n["kind"] == "class"}
+    assert graph["partial"] is True and shown == {str(c) for c in roots | children}  # within 300 nodes
+    assert graph["left_out"] == {"classes": len(classes) - len(shown),
+                                 "over_limit": len(roots | children) - len(shown)}
+    small = client.get(f"/api/ontologies/{oid}/graph?limit=20").get_json()
+    assert len(small["nodes"]) == 20 and {n["id"] for n in small["nodes"] if n["kind"] == "class"} <= {
+        str(r) for r in roots}
+
+
+def test_focus_and_depth_through_the_api(big_client, validate):
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    _, client = big_client
+    oid = _upload_bytes(client, generate(2000, seed=5), "big.owl")["id"]
+    assert client.get(f"/api/ontologies/{oid}/graph").get_json()["partial"] is True
+    focus = "http://example.org/synthetic#C12"
+    parts = []
+    for depth in (1, 2, 3):
+        response = client.get(f"/api/ontologies/{oid}/graph", query_string={"focus": focus, "depth": depth})
+        assert response.status_code == 200
+        part = response.get_json()
+        validate(part, "Graph")
+        _check(part)
+        assert part["focus"] == focus and part["depth"] == depth and focus in {n["id"] for n in part["nodes"]}
+        parts.append({n["id"] for n in part["nodes"]})
+    assert parts[0] < parts[1] <= parts[2]
+    # search and the query builder work on it without the whole graph
+    hits = client.get(f"/api/ontologies/{oid}/search", query_string={"q": "class 12"}).get_json()["hits"]
+    assert hits[0]["id"] == focus
+    preds = client.get(f"/api/ontologies/{oid}/query/predicates", query_string={"subject": focus}).get_json()
+    validate(preds, "Predicates")
+    from mixing_kb.core.ontologies.graph import build_graph
+    from mixing_kb.core.ontologies.loading import load_bytes
+    from mixing_kb.core.ontologies.query_builder import QueryBuilder
+
+    whole = QueryBuilder(build_graph(load_bytes(generate(2000, seed=5), filename="big.owl").triples))
+    assert preds["predicates"] == whole.predicates(focus)  # as the whole graph would answer
+
+
+def test_a_small_ontology_answers_a_focus_too(client, validate):
+    mix = "http://www.ease-crc.org/ont/mixing#"
+    whole = _graph(client, "mixing")
+    part = client.get("/api/ontologies/mixing/graph", query_string={"focus": mix + "CompoundMotion"}).get_json()
+    validate(part, "Graph")
+    _check(part)
+    assert whole["partial"] is False and part["partial"] is True
+    assert mix + "WhirlstormThenHorizontal" in {n["id"] for n in part["nodes"]}  # a subclass
+    assert mix + "Motion" in {n["id"] for n in part["nodes"]}  # its superclass
+
+
+@pytest.mark.parametrize("query, code", [
+    ("focus=http://nowhere/x", 400), ("focus=http://www.ease-crc.org/ont/mixing%23Motion&depth=4", 400),
+    ("focus=http://www.ease-crc.org/ont/mixing%23Motion&depth=0", 400), ("depth=two", 400), ("limit=0", 400),
+    ("limit=100000", 400), ("focus=", 400),
+])
+def test_bad_focus_depth_and_limit_are_400(client, validate, query, code):
+    response = client.get(f"/api/ontologies/mixing/graph?{query}")
+    assert response.status_code == code, response.get_json()
+    validate(response.get_json(), "Error")
+
+
+def test_after_delete_no_cache_holds_anything_of_the_upload(big_client):
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    app, client = big_client
+    small = _upload(client, "food_cutting.owl")
+    big = _upload_bytes(client, generate(2000, seed=6), "big.owl")["id"]
+    for oid in (small, big):
+        assert client.get(f"/api/ontologies/{oid}/graph").status_code == 200
+    explorer, store = app.extensions["ontology_explorer"], app.extensions["ontology_store"]
+    assert explorer.holds(small) and explorer.holds(big)
+    for oid in (small, big):
+        assert client.delete(f"/api/ontologies/{oid}").status_code == 204
+        assert not explorer.holds(oid)
+        assert not any(key.startswith(oid) for key in store._cache._entries)
+
+
+def test_the_openapi_document_shows_focus_depth_limit_and_the_partial_form(openapi):
+    operation = openapi["paths"]["/api/ontologies/{id}/graph"]["get"]
+    names = {p["name"] for p in operation["parameters"]}
+    assert {"views", "focus", "depth", "limit"} <= names
+    graph = openapi["components"]["schemas"]["Graph"]["properties"]
+    assert {"partial", "focus", "depth", "left_out"} <= set(graph)
+    assert "250,000" in operation["description"]

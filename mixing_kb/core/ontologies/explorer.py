@@ -133,8 +133,8 @@ class Explorer:
                 return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
                                 key, self._json)
             del triples
-            hood = Neighbourhood(index)
             classes = skeleton(index)
+            hood = Neighbourhood(index, whole=classes)
             return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)
         finally:
             release_memory()  # the parse and the build leave much garbage behind

@@ -7,6 +7,7 @@ from __future__ import annotations
 import threading
 from array import array
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 import pyoxigraph as ox
@@ -22,6 +23,7 @@ from .graph import (
     NOTHING,
     PREF_LABEL,
     REST,
+    SPECIAL_GROUPS,
     SUBCLASS,
     THING,
     TYPE,
@@ -54,7 +56,7 @@ class TripleIndex:
     """The triples that matter for the graph, as integer columns sorted by subject and by object."""
 
     def __init__(self, triples: Iterable[ox.Triple]) -> None:
-        terms: list[object] = []  # id -> IRI (str), Literal, or None for a blank node
+        terms: list[Any] = []  # id -> IRI (str), Literal, or None for a blank node
         named: dict[str, int] = {}
         blanks: dict[str, int] = {}
         preds: dict[str, int] = {p: i for i, p in enumerate(sorted(_RELEVANT))}
@@ -69,7 +71,7 @@ class TripleIndex:
             p = t.predicate.value
             if p not in relevant:
                 continue
-            term = t.subject
+            term: Any = t.subject
             kind = type(term)
             if kind is kind_named:
                 v = term.value
@@ -302,7 +304,7 @@ class Neighbourhood:
         thing = index.id(THING)
         if thing is not None and any(thing in index.named_supers(m) for m in explored):
             named.add(thing)
-        rows = []
+        rows: list[tuple[int, str, int]] = []
         for n in named | props:  # the labels and types of properties name and type the restrictions
             rows.extend((n, p, o) for p, o in index.out(n) if not index.is_blank[o])
         for b in blanks:
@@ -327,6 +329,8 @@ class Neighbourhood:
                     node.group = known.group
             used = {n.group for n in graph.nodes.values()}
             graph.groups = {k: v for k, v in self.whole.groups.items() if k in used}
+            graph.groups.update({k: {"label": v} for k, v in SPECIAL_GROUPS.items()
+                                 if k in used and k not in graph.groups})
         else:
             part._assign_groups(None)
 
@@ -499,36 +503,39 @@ class PartQueryBuilder:
         return self._builder([subject]).objects(subject, predicate)
 
     def views(self, triples: list) -> list[dict]:
-        subjects = [t.get("subject") for t in triples if isinstance(t, dict)] if isinstance(triples, list) else []
+        rows = triples if isinstance(triples, list) else []
+        subjects = [s for s in (t.get("subject") for t in rows if isinstance(t, dict)) if isinstance(s, str)]
         return self._builder(subjects[:200]).views(triples)
 
 
 def skeleton(index: TripleIndex) -> OntologyGraph:
-    """Thing and the named classes with their labels and hierarchy, for search: no expressions, no edges."""
+    """Thing and the named classes with their labels, groups and hierarchy, for search: no expressions, no edges."""
     labeller = _Builder(())
     lab, pref = index._pred[LABEL], index._pred[PREF_LABEL]
     rows = (index.p == lab) | (index.p == pref)
     for s, p, o in zip(index.s[rows], index.p[rows], index.o[rows], strict=True):
         value = index.terms[o]
         if isinstance(value, ox.Literal):
-            (labeller.labels if p == lab else labeller.pref)[index.terms[s]].append(value)  # type: ignore[index]
+            (labeller.labels if p == lab else labeller.pref)[index.terms[s]].append(value)
     g = OntologyGraph()
     g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, None, None)
     terms = index.terms
     for c in index.classes:
         iri = terms[c]
-        g.nodes[iri] = Node(iri, labeller.label(iri), "class", "other", iri, None, None)  # type: ignore[arg-type]
+        g.nodes[iri] = Node(iri, labeller.label(iri), "class", "other", iri, None, None)
     sub = index._pred[SUBCLASS]
     rows = (index.p == sub) & ~index.blank[index.o] & (index.o != index.s)
     for s, o in zip(index.s[rows], index.o[rows], strict=True):
         child, parent = terms[s], terms[o]
         if child in g.nodes and parent in g.nodes and child != THING:
-            g.parents[child].append(parent)  # type: ignore[index]
-            g.children[parent].append(child)  # type: ignore[index]
+            g.parents[child].append(parent)
+            g.children[parent].append(child)
     for iri, node in g.nodes.items():
         if node.kind == "class" and iri not in g.parents:
             g.parents[iri].append(THING)
             g.children[THING].append(iri)
+    labeller.g = g
+    labeller._assign_groups(None)  # the colours of the whole graph: they depend on the hierarchy alone
     g.stats = {"triples": index.triples, "classes": len(index.classes), "nodes": len(g.nodes), "edges": 0}
     return g
 
