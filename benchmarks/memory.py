@@ -160,9 +160,15 @@ def serve_and_measure(data: bytes, workers: int = 2) -> dict:
             if status != 200:
                 raise SystemExit(f"focus: {status} {near[:300]!r}")
             steps["after focus"] = _rss(pids)
-            for _ in range(workers):  # every worker drops what it holds of the upload when asked to delete it
-                _request(port, "DELETE", f"/api/ontologies/{oid}")
+            status = _request(port, "DELETE", f"/api/ontologies/{oid}")[0]
+            if status != 204:
+                raise SystemExit(f"delete: {status}")
             steps["after delete"] = _rss(pids)
+            # the worker that did not delete it drops it at its next request after its sweep interval
+            time.sleep(6)
+            for _ in range(4 * workers):
+                _request(port, "GET", "/api/ontologies/mixing/graph")
+            steps["+ requests"] = _rss(pids)
             partial = json.loads(graph)
             return {"upload_s": upload_s, "graphs": graphs, "rss": steps, "pids": pids,
                     "partial": partial.get("partial"), "left_out": partial.get("left_out"),

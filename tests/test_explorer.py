@@ -80,3 +80,18 @@ def test_forget_drops_everything_of_an_ontology(store):
     explorer.forget(gone.id)
     assert not explorer.holds(gone.id) and explorer.holds(keep.id)
     assert not any(key.startswith(gone.id) for key in store._cache._entries)
+
+
+def test_a_worker_drops_what_another_worker_deleted(tmp_path):
+    # two workers: two stores and explorers over one folder, as two gunicorn processes have
+    one, two = OntologyStore(tmp_path / "o"), OntologyStore(tmp_path / "o")
+    record = one.add(generate(200, seed=2), filename="gone.owl")
+    first, second = Explorer(one), Explorer(two)
+    for explorer in (first, second):
+        explorer.get(record.id).graph_json()
+    second.get("mixing")
+    one.delete(record.id)
+    first.forget(record.id)
+    assert second.holds(record.id)
+    second.sweep()
+    assert not second.holds(record.id) and second.holds("mixing")

@@ -5,7 +5,8 @@ from __future__ import annotations
 from flask import Blueprint, current_app, jsonify, request, session, url_for
 from werkzeug.exceptions import RequestEntityTooLarge
 
-from ..core.errors import RequestError, UploadTooLargeError
+from ..core.cache import release_memory
+from ..core.errors import OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
 from .inputs import body, query, size
 
@@ -56,6 +57,9 @@ def upload_ontology():
     if len(data) > limit:
         raise _too_large()
     record = _store().add(data, filename=upload.filename)
+    if len(data) > 1 << 20:
+        del data
+        release_memory()  # the parse of a big file leaves much garbage behind
     session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
     response = jsonify(record.to_dict())
     response.status_code = 201
@@ -80,8 +84,13 @@ def get_ontology(ontology_id: str):
 
 @bp.delete("/<ontology_id>")
 def delete_ontology(ontology_id: str):
-    _store().delete(ontology_id)
-    current_app.extensions["ontology_explorer"].forget(ontology_id)
+    explorer = current_app.extensions["ontology_explorer"]
+    try:
+        _store().delete(ontology_id)
+    except OntologyNotFoundError:
+        explorer.forget(ontology_id)  # another worker deleted it first: this one drops what it kept of it
+        raise
+    explorer.forget(ontology_id)
     if ontology_id in _own_ids():
         session[_OWN] = [i for i in _own_ids() if i != ontology_id]
     return "", 204

@@ -6,11 +6,13 @@ answers are parts built on demand from a compact index of its triples (see neigh
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import orjson
 
 from ..cache import Cache, release_memory
+from ..errors import OntologyNotFoundError
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
 from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
@@ -27,6 +29,7 @@ GRAPH_MAX_TRIPLES = 250_000
 # query builder holds 900-1,100 bytes a node or edge (SOMA-HOME 1,000, general_import 940, 20,000
 # synthetic classes 1,060); the classes kept for search of a graph too big to build, 400 bytes a class.
 BYTES_PER_ELEMENT = 1100
+_SWEEP_S = 5.0  # how often a worker looks for ontologies that another worker deleted
 BYTES_PER_CLASS = 400
 
 
@@ -97,18 +100,39 @@ class Explorer:
         # still kept (rebuilding it at every request would cost more), which the threshold bounds
         self._cache: Cache[tuple, Explored] = Cache(size, maxweight=max_bytes * 3 // 4, weigh=lambda e: e.nbytes)
         self._json: Cache[tuple, bytes] = Cache(4 * size, maxweight=max_bytes // 4, weigh=len, keep_oversized=False)
+        self._swept = time.monotonic()
 
     def get(self, ontology_id: str) -> Explored:
         """The explored ontology; raises the store's OntologyNotFoundError for unknown ids."""
+        if time.monotonic() - self._swept > _SWEEP_S:
+            self.sweep()
         record = self.store.get(ontology_id)
         key = (ontology_id, getattr(record, "created", None))
         return self._cache.get_or_build(key, lambda: self._explore(ontology_id, key, record))
 
+    def sweep(self) -> None:
+        """Drop what is kept of ontologies deleted or replaced since, by this worker or another."""
+        self._swept = time.monotonic()
+        with self._cache._lock:
+            kept = list(self._cache._entries)
+        stale = [key for key in kept if not self._current(key)]
+        if stale:
+            self._cache.discard(lambda key: key in stale)
+            self._json.discard(lambda key: key[0] in stale)
+            release_memory()
+
+    def _current(self, key: tuple) -> bool:
+        try:
+            return getattr(self.store.get(key[0]), "created", None) == key[1]
+        except OntologyNotFoundError:
+            return False
+
     def forget(self, ontology_id: str) -> None:
         """Drop everything kept of an ontology, and give the memory it held back to the OS."""
-        self._cache.discard(lambda key: key[0] == ontology_id)
-        self._json.discard(lambda key: key[0][0] == ontology_id)
-        release_memory()
+        dropped = self._cache.discard(lambda key: key[0] == ontology_id)
+        dropped += self._json.discard(lambda key: key[0][0] == ontology_id)
+        if dropped:  # not for nothing: a collection costs time, and anyone may ask to delete
+            release_memory()
 
     def holds(self, ontology_id: str) -> bool:
         """Whether anything of the ontology is kept."""
