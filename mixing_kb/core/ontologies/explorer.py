@@ -13,6 +13,7 @@ import orjson
 
 from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
+from ..namespaces import local_name
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
 from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
@@ -119,7 +120,7 @@ class Explorer:
         if stale:
             self._cache.discard(lambda key: key in stale)
             self._json.discard(lambda key: key[0] in stale)
-            release_memory()
+            _release()
 
     def _current(self, key: tuple) -> bool:
         try:
@@ -132,7 +133,7 @@ class Explorer:
         dropped = self._cache.discard(lambda key: key[0] == ontology_id)
         dropped += self._json.discard(lambda key: key[0][0] == ontology_id)
         if dropped:  # not for nothing: a collection costs time, and anyone may ask to delete
-            release_memory()
+            _release()
 
     def holds(self, ontology_id: str) -> bool:
         """Whether anything of the ontology is kept."""
@@ -162,3 +163,9 @@ class Explorer:
             return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)
         finally:
             release_memory()  # the parse and the build leave much garbage behind
+
+
+def _release() -> None:
+    """After dropping an ontology: the local names its build memoised too, then the memory back to the OS."""
+    local_name.cache_clear()
+    release_memory()
