@@ -51,3 +51,17 @@ def test_release_memory_gives_a_large_free_back_to_the_os():
     release_memory()
     assert freed > grown - 50, "free() alone gave the memory back: this test would show nothing"
     assert _rss_mb() < grown - 100 and kept
+
+
+def test_the_store_keeps_no_triples_beyond_its_byte_budget(tmp_path):
+    from mixing_kb.core.ontologies.store import OntologyStore
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    store = OntologyStore(tmp_path / "o", cache_bytes=1 << 20)  # about 3,700 triples at 280 bytes
+    small = store.add(generate(20, seed=1), filename="small.owl")
+    big = store.add(generate(600, seed=1), filename="big.owl")
+    assert small.stats["triples"] * 280 < 1 << 20 < big.stats["triples"] * 280
+    keys = list(store._cache._entries)
+    assert keys == [f"{small.id}@{small.created}"] and store._cache.weight <= 1 << 20
+    assert len(store.triples(big.id)) == big.stats["triples"]  # read again from its file, still not kept
+    assert list(store._cache._entries) == keys

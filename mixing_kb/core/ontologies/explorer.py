@@ -23,8 +23,8 @@ from .search import ClassIndex
 __all__ = ["Explorer", "Explored", "GRAPH_MAX_TRIPLES"]
 
 # Above this many triples that the graph uses (classes, hierarchy, class expressions, labels: not the
-# other annotations), the whole graph is not built: some 1.2 kB a triple with its search index, query
-# builder and JSON, so 250,000 of them take about 300 MB.
+# other annotations), the whole graph is not built: built the old way, a million of them took 913 MB
+# of RSS and 67 MB of JSON (benchmarks/memory.py), so 250,000 take some 250 MB.
 GRAPH_MAX_TRIPLES = 250_000
 # Measured with tracemalloc (benchmarks/memory.py --weights): a whole graph with its search index and
 # query builder holds 900-1,100 bytes a node or edge (SOMA-HOME 1,000, general_import 940, 20,000
