@@ -5,7 +5,8 @@ from __future__ import annotations
 from flask import Blueprint, current_app, jsonify, request, session, url_for
 from werkzeug.exceptions import RequestEntityTooLarge
 
-from ..core.errors import NotOwnerError, RequestError, UploadTooLargeError
+from ..core.cache import release_memory
+from ..core.errors import NotOwnerError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
 from ..core.ontologies.store import BUNDLED_ID
 from .inputs import body, query, size
@@ -63,6 +64,9 @@ def upload_ontology():
     if len(data) > limit:
         raise _too_large()
     record = _store().add(data, filename=upload.filename)
+    if len(data) > 1 << 20:
+        del data
+        release_memory()  # the parse of a big file leaves much garbage behind
     session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
     response = jsonify(record.to_dict())
     response.status_code = 201
@@ -87,10 +91,16 @@ def get_ontology(ontology_id: str):
 
 @bp.delete("/<ontology_id>")
 def delete_ontology(ontology_id: str):
-    if _store().get(ontology_id).id != BUNDLED_ID and ontology_id not in _own_ids():
-        raise NotOwnerError("Only the session that uploaded an ontology can delete it.", id=ontology_id)
-    _store().delete(ontology_id)
-    current_app.extensions["ontology_explorer"].forget(ontology_id)
+    explorer = current_app.extensions["ontology_explorer"]
+    try:
+        record = _store().get(ontology_id)
+        if record.id != BUNDLED_ID and ontology_id not in _own_ids():
+            raise NotOwnerError("Only the session that uploaded an ontology can delete it.", id=ontology_id)
+        _store().delete(ontology_id)
+    except OntologyNotFoundError:
+        explorer.forget(ontology_id)  # another worker deleted it first: this one drops what it kept of it
+        raise
+    explorer.forget(ontology_id)
     if ontology_id in _own_ids():
         session[_OWN] = [i for i in _own_ids() if i != ontology_id]
     return "", 204
@@ -98,8 +108,9 @@ def delete_ontology(ontology_id: str):
 
 @bp.get("/<ontology_id>/graph")
 def ontology_graph(ontology_id: str):
-    views = query(GraphQuery).views
-    graph = _explored(ontology_id).graph_json(tuple({"classes", *views}))
+    asked = query(GraphQuery)
+    graph = _explored(ontology_id).graph_json(tuple({"classes", *asked.views}), focus=asked.focus,
+                                              depth=asked.depth, limit=asked.limit)
     return current_app.response_class(graph, mimetype="application/json")
 
 
