@@ -5,9 +5,11 @@
     ...     pass
 
 A job takes a slot of its own kind and, when the admission was made ``within`` a shared budget, a
-slot of that budget too, so that all expensive kinds together never hold every request thread and
-cheap requests always find one free. Waiting is first come, first served, and bounded by a deadline;
-past it, or with the queue full, the job is refused with BusyError (503, ``retry_after_s``) at once.
+slot of that budget too. The budget slot is taken first and never waited for: a job waiting for its
+kind holds a request thread as much as a running one, so the budget counts both, and all expensive
+kinds together never hold every request thread; cheap requests always find one free. Waiting is
+first come, first served, and bounded by a deadline; past it, or with the queue full, the job is
+refused with BusyError (503, ``retry_after_s``) at once. ``running=None`` sets no limit at all.
 """
 
 from __future__ import annotations
@@ -31,14 +33,14 @@ class Admission:
         self,
         kind: str,
         *,
-        running: int,
+        running: int | None,
         waiting: int = 0,
         wait_s: float = 0.0,
         retry_after_s: float = 1.0,
         within: Admission | None = None,
     ) -> None:
-        if running < 1 or waiting < 0 or wait_s < 0:
-            raise ValueError("An admission needs running >= 1, waiting >= 0 and wait_s >= 0.")
+        if (running is not None and running < 1) or waiting < 0 or wait_s < 0:
+            raise ValueError("An admission needs running >= 1 (or None), waiting >= 0 and wait_s >= 0.")
         self.kind = kind
         self.running = running
         self.waiting = waiting
@@ -61,15 +63,19 @@ class Admission:
 
     @contextmanager
     def admit(self, *, wait_s: float | None = None) -> Iterator[float]:
-        """Hold a slot for the block, yielding the seconds waited; BusyError when none comes in time."""
+        """Hold a slot for the block, yielding the seconds waited; BusyError when none comes in time.
+
+        wait_s shortens the wait (never lengthens it), e.g. to a request's own time limit.
+        """
         started = time.monotonic()
-        deadline = started + (self.wait_s if wait_s is None else max(0.0, wait_s))
-        self._acquire(deadline)
+        deadline = started + (self.wait_s if wait_s is None else max(0.0, min(wait_s, self.wait_s)))
+        if self.within is not None:
+            self.within._acquire(started, kind=self.kind)  # never waited for: it counts the waiting jobs too
         try:
-            if self.within is not None:
-                self.within._acquire(deadline, kind=self.kind)
+            self._acquire(deadline)
         except BaseException:
-            self._release()
+            if self.within is not None:
+                self.within._release()
             raise
         try:
             yield time.monotonic() - started
@@ -80,11 +86,11 @@ class Admission:
 
     def _acquire(self, deadline: float, *, kind: str | None = None) -> None:
         with self._lock:
-            if self._in_use < self.running and not self._queue:
+            if self.running is None or (self._in_use < self.running and not self._queue):
                 self._in_use += 1
                 return
             if len(self._queue) >= self.waiting or deadline <= time.monotonic():
-                raise self._busy(kind, full=True)
+                raise self._busy(kind, full=len(self._queue) >= self.waiting)
             turn = threading.Event()
             self._queue.append(turn)
         # a released slot passes straight to the first in the queue (set under the lock), so no one jumps it
@@ -105,11 +111,12 @@ class Admission:
 
     def _busy(self, kind: str | None, *, full: bool) -> BusyError:
         what = kind or self.kind
-        budget = f" (of {self.kind} work in all)" if kind and kind != self.kind else ""
-        if full:
-            why = f"{self.running} {what} jobs{budget} are running and {self.waiting} waiting already"
+        if kind and kind != self.kind:  # refused by the shared budget
+            why = f"{self.running} jobs of {self.kind} work in all are running or waiting already"
+        elif full:
+            why = f"{self.running} {what} jobs are running and {self.waiting} waiting already"
         else:
-            why = f"no {what} slot{budget} came free within the wait limit"
+            why = f"no {what} slot came free within the wait limit"
         return BusyError(
             f"The server is busy: {why}; try again in {math.ceil(self.retry_after_s)} s.",
             kind=what, retry_after_s=math.ceil(self.retry_after_s),

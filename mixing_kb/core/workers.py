@@ -6,9 +6,12 @@
 
 A task past its time limit has its worker killed and fails with TimedOut; a worker that ends in the
 middle of a task (a signal, an exit, an abort at its memory limit) fails it with Died and the exit
-status. Either way a fresh worker is started at once, so the next task does not wait for one, and the
-other workers carry on. Tasks wait in a queue while every worker is busy; past max_queued, submit
-raises QueueFull. Inside a task, report(message) reaches the task's on_message in the parent.
+status. Either way a fresh worker is started at once, and the other workers carry on; with
+``spares``, that many extra workers are kept started and idle, so that the next task does not wait
+for a new one to boot. Tasks wait in a queue while every worker is busy; past max_queued, submit
+raises QueueFull. A task given a ``deadline`` counts its wait for a worker in it: one still waiting
+at its deadline fails with TimedOut (``started`` false). Inside a task, report(message) reaches the
+task's on_message in the parent.
 
 A worker stays for the next task, unless tasks_per_worker says how many it runs before it retires. It
 ignores Ctrl-C, which is the parent's to handle. Because of "spawn", work must be importable by name
@@ -25,7 +28,7 @@ import time
 import weakref
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Future
+from concurrent.futures import Future, wait
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,11 +46,17 @@ class QueueFull(Exception):
 
 
 class TimedOut(Exception):
-    """The task ran past its time limit; its worker was killed."""
+    """The task ran past its time limit and its worker was killed, or it waited for a worker past its deadline."""
 
-    def __init__(self, limit_s: float) -> None:
-        super().__init__(f"ran past its limit of {limit_s:g} s")
+    def __init__(self, limit_s: float | None, *, started: bool = True, waited_s: float = 0.0) -> None:
+        limit = f" of {limit_s:g} s" if limit_s is not None else ""
+        if started:
+            super().__init__(f"ran past its limit{limit}")
+        else:
+            super().__init__(f"waited {waited_s:.1f} s for a free worker, past its limit{limit}, and never ran")
         self.limit_s = limit_s
+        self.started = started
+        self.waited_s = waited_s
 
 
 class Died(Exception):
@@ -120,9 +129,14 @@ def _portable(exc: Exception) -> Exception:
 class _Task:
     args: tuple
     timeout_s: float | None
+    deadline: float | None  # time.monotonic() by which the task must be done, its wait for a worker included
+    submitted: float
     on_start: Callable[[int], Any] | None
     on_message: Callable[[Any], Any] | None
     future: Future
+
+    def waited_out(self) -> TimedOut:
+        return TimedOut(self.timeout_s, started=False, waited_s=time.monotonic() - self.submitted)
 
 
 class _Worker:
@@ -191,11 +205,13 @@ class WorkerPool:
         memory_limit_mb: int | None = None,
         tasks_per_worker: int | None = None,
         start_timeout_s: float = 60.0,
+        spares: int = 0,
     ) -> None:
-        if workers < 1:
-            raise ValueError("A WorkerPool needs at least one worker.")
+        if workers < 1 or spares < 0:
+            raise ValueError("A WorkerPool needs at least one worker, and spares cannot be negative.")
         self.work = work
         self.size = workers
+        self.spares = spares
         self.max_queued = max_queued
         self.name = name
         self.initializer = initializer
@@ -207,6 +223,7 @@ class WorkerPool:
         self._lock = threading.Lock()
         self._all: set[_Worker] = set()
         self._idle: list[_Worker] = []  # the most recently used last: its caches are the warmest
+        self._busy = 0  # tasks holding a worker: at most size, whatever the spares
         self._queue: deque[_Task] = deque()
         self._threads: set[threading.Thread] = set()
         self._generation = 0  # bumped by close(): what an older generation holds is not handed on
@@ -217,30 +234,46 @@ class WorkerPool:
         args: tuple = (),
         *,
         timeout_s: float | None = None,
+        deadline: float | None = None,
         on_start: Callable[[int], Any] | None = None,
         on_message: Callable[[Any], Any] | None = None,
     ) -> Future:
         """Run work(*args) in a worker; on_start gets the worker's pid as the task starts there.
 
         The future fails with TimedOut, Died, what work raised, or a MixingError if no worker started
-        within start_timeout_s. timeout_s counts from the task's start, not from the worker's.
+        within start_timeout_s. timeout_s counts from the task's start, not from the worker's;
+        deadline, a time.monotonic() value, bounds the wait for a worker and the run together.
         """
         if timeout_s is not None and not timeout_s > 0:
             raise ValueError("timeout_s must be positive.")
-        task = _Task(tuple(args), timeout_s, on_start, on_message, Future())
+        task = _Task(tuple(args), timeout_s, deadline, time.monotonic(), on_start, on_message, Future())
         with self._lock:
             worker = self._take()
             if worker is not None:
+                self._busy += 1
                 self._drive_in_thread(worker, task)
+                self._top_up()
             elif self.max_queued is not None and len(self._queue) >= self.max_queued:
                 raise QueueFull(self.max_queued)
             else:
                 self._queue.append(task)
         return task.future
 
-    def run(self, args: tuple = (), *, timeout_s: float | None = None, **callbacks) -> Any:
-        """submit() and wait for the result."""
-        return self.submit(args, timeout_s=timeout_s, **callbacks).result()
+    def run(
+        self, args: tuple = (), *, timeout_s: float | None = None, deadline: float | None = None, **callbacks
+    ) -> Any:
+        """submit() and wait for the result; a task still waiting for a worker at its deadline leaves the queue."""
+        future = self.submit(args, timeout_s=timeout_s, deadline=deadline, **callbacks)
+        if deadline is not None and not wait([future], max(0.0, deadline - time.monotonic())).done:
+            with self._lock:
+                task = next((t for t in self._queue if t.future is future), None)
+                if task is not None:
+                    self._queue.remove(task)
+            if task is not None:
+                future.cancel()
+                raise task.waited_out()
+            # it started meanwhile: its driver holds it to the same deadline
+        return future.result()
 
     @property
     def waiting(self) -> int:
@@ -259,6 +292,7 @@ class WorkerPool:
             self._idle.clear()
             waiting = list(self._queue)
             self._queue.clear()
+            self._busy = 0
             threads = [t for t in self._threads if t is not threading.current_thread()]
         for task in waiting:
             task.future.cancel()
@@ -269,20 +303,38 @@ class WorkerPool:
 
     # ---- inside, with the lock held
 
-    def _take(self) -> _Worker | None:
-        """An idle worker, or a new one while there is room; None when all are busy."""
-        while self._idle:
-            worker = self._idle.pop()
-            if worker.process.is_alive():
-                return worker
+    def _take(self, *, busy: int | None = None) -> _Worker | None:
+        """An idle worker (a booted one first), or a new one while there is room; None when all are busy."""
+        if (self._busy if busy is None else busy) >= self.size:
+            return None
+        for worker in [w for w in self._idle if not w.process.is_alive()]:
             # died while idle (killed from outside): not the next task's fault
+            self._idle.remove(worker)
             self._all.discard(worker)
             worker.stop()
-        if len(self._all) < self.size:
+        if self._idle:
+            booted = [w for w in self._idle if w.wait_ready(0)]
+            worker = (booted or self._idle)[-1]
+            self._idle.remove(worker)
+            return worker
+        if len(self._all) < self.size + self.spares:
             worker = _Worker(self)
             self._all.add(worker)
             return worker
         return None
+
+    def _top_up(self, *, replace: bool = False) -> None:
+        """Start idle workers until spares are idle, or one for a lost worker (replace); within size + spares."""
+        want = self.spares - (len(self._all) - self._busy)
+        if replace:
+            want = max(want, 1)
+        for _ in range(min(want, self.size + self.spares - len(self._all))):
+            try:
+                worker = _Worker(self)
+            except Exception:  # no process to be had now: the next task starts one or fails
+                return
+            self._all.add(worker)
+            self._idle.insert(0, worker)  # taken last: the used ones have warm caches
 
     def _drive_in_thread(self, worker: _Worker, task: _Task) -> None:
         thread = threading.Thread(target=self._drive, args=(worker, task), name=f"{self.name}-driver", daemon=True)
@@ -315,21 +367,21 @@ class WorkerPool:
                             failed.set_exception(failure)
                         return  # closed meanwhile: the workers and the queue are not this thread's any more
                     task = self._queue.popleft() if self._queue else None
-                    if worker is None and (task is not None or replace):
-                        if len(self._all) < self.size:
-                            # started now, so that the next task does not wait for it to boot
-                            try:
-                                worker = _Worker(self)
-                                self._all.add(worker)
-                            except Exception as exc:  # no process to be had: the task fails, not the pool
-                                if task is not None:
-                                    lost = (task, exc)
-                                task = None
-                        elif task is not None:
-                            self._queue.appendleft(task)  # another thread took the room; it will run it
+                    if worker is None and task is not None:
+                        try:
+                            worker = self._take(busy=self._busy - 1)  # this thread's own place counts as free
+                        except Exception as exc:  # no process to be had: the task fails, not the pool
+                            lost = (task, exc)
                             task = None
-                    if task is None and worker is not None:
-                        self._idle.append(worker)
+                        if worker is None and task is not None:
+                            self._queue.appendleft(task)  # no room after all; the next free worker runs it
+                            task = None
+                    if task is None:
+                        if worker is not None:
+                            self._idle.append(worker)
+                        self._busy -= 1
+                    # started now, so that the next task does not wait for it to boot
+                    self._top_up(replace=replace)
                 # reported once the replacement is started, so whoever sees the failure finds the pool whole
                 if failure is not None:
                     failed.set_exception(failure)
@@ -345,7 +397,16 @@ class WorkerPool:
         future = task.future
         if not future.set_running_or_notify_cancel():
             return True, False, None
-        if not worker.wait_ready(self.start_timeout_s):  # starting a worker is not the task's time
+        boot_s = self.start_timeout_s  # starting a worker is not the task's time, unless it has a deadline
+        if task.deadline is not None:
+            boot_s = min(boot_s, task.deadline - time.monotonic())
+            if boot_s <= 0:
+                future.set_exception(task.waited_out())
+                return True, False, None
+        if not worker.wait_ready(boot_s):
+            if boot_s < self.start_timeout_s and worker.process.is_alive():
+                future.set_exception(task.waited_out())  # still booting: it serves a later task
+                return True, False, None
             future.set_exception(MixingError(
                 f"The {self.name} process did not start within {self.start_timeout_s:g} s (exit code "
                 f"{worker.process.exitcode}); a main module that does work on import needs an "
@@ -365,11 +426,12 @@ class WorkerPool:
             return True, False, None
         worker.tasks += 1
         deadline = None if task.timeout_s is None else time.monotonic() + task.timeout_s
+        if task.deadline is not None:
+            deadline = task.deadline if deadline is None else min(deadline, task.deadline)
         try:
             while True:
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
-                    assert task.timeout_s is not None  # there is a deadline only for a limit
                     worker.stop()
                     return False, True, TimedOut(task.timeout_s)
                 if not worker.conn.poll(left):

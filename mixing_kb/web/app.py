@@ -10,6 +10,7 @@ from flask import Flask
 from flask.json.provider import DefaultJSONProvider
 
 import mixing_kb
+from mixing_kb.core.admission import Admission
 from mixing_kb.core.files import write_atomic
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 from mixing_kb.core.ontologies.explorer import Explorer
@@ -44,6 +45,13 @@ def create_app(test_config: dict | None = None) -> Flask:
         SPARQL_TIMEOUT_S=10.0,
         SPARQL_MAX_ROWS=10_000,
         SPARQL_MEMORY_MB=2048,
+        # Admission, per server process: expensive jobs of all kinds running or waiting at once (0: no
+        # limits at all), kept below the threads of a process so that cheap requests always find one free
+        EXPENSIVE_MAX=4,
+        SPARQL_WORKERS=2, SPARQL_WAITING=2, SPARQL_WAIT_S=10.0,
+        GRAPH_RUNNING=1, GRAPH_WAITING=2, GRAPH_WAIT_S=20.0,
+        HERMIT_RUNNING=1, HERMIT_WAITING=2, HERMIT_WAIT_S=10.0,
+        UPLOAD_RUNNING=1, UPLOAD_WAITING=2, UPLOAD_WAIT_S=20.0,
         SIM_WORKERS=1,
         SIM_MAX_QUEUED=8,
         SIM_TIMEOUT_S=120.0,
@@ -62,11 +70,15 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.json = _JSONProvider(app)
 
     app.extensions["mixing_engine"] = mixing_kb.engine(Path(app.config["ONTOLOGY"]))
-    app.extensions["sparql_runner"] = SparqlRunner(memory_limit_mb=app.config["SPARQL_MEMORY_MB"])
+    admission = app.extensions["admission"] = _admission(app.config)
+    app.extensions["sparql_runner"] = SparqlRunner(
+        workers=app.config["SPARQL_WORKERS"], memory_limit_mb=app.config["SPARQL_MEMORY_MB"],
+        admission=admission["sparql"],
+    )
     app.extensions["ontology_store"] = OntologyStore(
         Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
     )
-    app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"])
+    app.extensions["ontology_explorer"] = Explorer(app.extensions["ontology_store"], admission=admission["graph"])
     app.extensions["simulation_jobs"] = SimulationJobs(
         Path(app.instance_path) / "simulations", workers=app.config["SIM_WORKERS"],
         max_queued=app.config["SIM_MAX_QUEUED"], timeout_s=app.config["SIM_TIMEOUT_S"],
@@ -77,6 +89,21 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.cli.add_command(infer_command)
     app.cli.add_command(simulate_command)
     return app
+
+
+def _admission(config) -> dict[str, Admission]:
+    """One Admission per kind of expensive work, all within the shared EXPENSIVE_MAX budget."""
+    on = int(config["EXPENSIVE_MAX"]) > 0
+    budget = Admission("expensive", running=int(config["EXPENSIVE_MAX"])) if on else None
+    kinds = {"sparql": "SPARQL_WORKERS", "graph": "GRAPH_RUNNING", "hermit": "HERMIT_RUNNING",
+             "upload": "UPLOAD_RUNNING"}
+    return {
+        kind: Admission(
+            kind, running=int(config[running]) if on else None, waiting=int(config[f"{kind.upper()}_WAITING"]),
+            wait_s=float(config[f"{kind.upper()}_WAIT_S"]), within=budget,
+        )
+        for kind, running in kinds.items()
+    }
 
 
 def _secret_key(path: Path) -> str:

@@ -17,7 +17,8 @@ def engine():
 
 @bp.post("/infer")
 def infer():
-    return jsonify(engine().infer(body(InferenceRequest)).model_dump(mode="json"))
+    hermit = current_app.extensions["admission"]["hermit"]
+    return jsonify(engine().infer(body(InferenceRequest), admission=hermit).model_dump(mode="json"))
 
 
 @bp.get("/vocabulary")

@@ -55,7 +55,8 @@ def upload_ontology():
     data = upload.read(limit + 1)
     if len(data) > limit:
         raise _too_large()
-    record = _store().add(data, filename=upload.filename)
+    with current_app.extensions["admission"]["upload"].admit():
+        record = _store().add(data, filename=upload.filename)
     session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
     response = jsonify(record.to_dict())
     response.status_code = 201

@@ -25,7 +25,7 @@ def _jobs():
 def create_simulation():
     asked = body(SimulationRequest)
     settings = Settings.of(asked.settings)
-    inference = engine().infer(asked)
+    inference = engine().infer(asked, admission=current_app.extensions["admission"]["hermit"])
     check(inference, force=settings.force)
     job_id = _jobs().submit(inference, settings.to_json())
     status_url = url_for("simulations.get_simulation", simulation_id=job_id)

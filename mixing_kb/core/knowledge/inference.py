@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from typing import TYPE_CHECKING
 
 from ..errors import MissingDimensionsError, NoRuleError, ReasonerError
@@ -21,6 +22,7 @@ from .names import Match
 from .radius import LOWER, UPPER, extent, motion_radius
 
 if TYPE_CHECKING:
+    from ..admission import Admission
     from .reasoner import HermitReasoner
 
 __all__ = ["InferenceRequest", "Engine"]
@@ -80,8 +82,11 @@ class Engine:
         parts = motion.parts or (motion.iri,)
         return [(p, dict(self.kb.motions[p].parameters)) for p in parts]
 
-    def _motions_hermit(self, task: str, ingredients: list[Match], rule) -> list[tuple[str, dict[str, float]]]:
-        reasoned = self.reasoner.classify(task, [m.term.iri for m in ingredients], rule.iri)
+    def _motions_hermit(
+        self, task: str, ingredients: list[Match], rule, admission: Admission | None
+    ) -> list[tuple[str, dict[str, float]]]:
+        with admission.admit() if admission is not None else nullcontext():
+            reasoned = self.reasoner.classify(task, [m.term.iri for m in ingredients], rule.iri)
         if not reasoned:
             raise ReasonerError(
                 f"HermiT did not classify the motion with rule {rule.name}; the rule's body did not match."
@@ -90,8 +95,8 @@ class Engine:
 
     # ------------------------------------------------------------------ entry point
 
-    def infer(self, request: InferenceRequest) -> Inference:
-        """The answer to one request."""
+    def infer(self, request: InferenceRequest, *, admission: Admission | None = None) -> Inference:
+        """The answer to one request; admission, if given, bounds the HermiT runs (BusyError beyond)."""
         kb = self.kb
         task = self.names["task"].resolve(request.task)
         ingredients = [self.names["ingredient"].resolve(i) for i in request.ingredients]
@@ -112,7 +117,7 @@ class Engine:
                 task=task.term.iri, signature=sig_names, supported=supported,
             )
         if request.reasoner == "hermit":
-            parts = self._motions_hermit(task.term.iri, ingredients, rule)
+            parts = self._motions_hermit(task.term.iri, ingredients, rule, admission)
         else:
             parts = self._motions_fast(rule)
 

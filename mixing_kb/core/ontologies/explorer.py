@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import orjson
 
+from ..admission import Admission
 from ..cache import Cache
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
@@ -47,8 +49,11 @@ class Explored:
 class Explorer:
     """Builds and caches the Explored of each ontology in a store, keyed by id and version."""
 
-    def __init__(self, store, *, size: int = 8, max_elements: int = 400_000) -> None:
+    def __init__(
+        self, store, *, size: int = 8, max_elements: int = 400_000, admission: Admission | None = None
+    ) -> None:
         self.store = store
+        self.admission = admission  # bounds the builds, and the waits for a build, of what is not cached
         self.size = size
         # weighed by nodes and edges, some 1.5 kB each with their index and JSON: 400,000 fill about 600 MB
         self._cache: Cache[tuple, Explored] = Cache(
@@ -59,7 +64,11 @@ class Explorer:
         """The explored ontology; raises the store's OntologyNotFoundError for unknown ids."""
         record = self.store.get(ontology_id)
         key = (ontology_id, getattr(record, "created", None))
-        return self._cache.get_or_build(key, lambda: self._explore(ontology_id))  # one build per key at a time
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        with self.admission.admit() if self.admission is not None else nullcontext():
+            return self._cache.get_or_build(key, lambda: self._explore(ontology_id))  # one build per key at a time
 
     def forget(self, ontology_id: str) -> None:
         self._cache.discard(lambda key: key[0] == ontology_id)

@@ -14,21 +14,32 @@ tokens (check_query) and every parse and evaluation happens in a worker process:
 when the time limit passes, and the worker's address space is capped so that a runaway query aborts
 the worker rather than exhausting the machine's memory. Workers are started with "spawn", so a
 program's main module must keep its start-up under ``if __name__ == "__main__":``.
+
+A query's time limit covers its whole stay: the wait for an admission slot (given ``admission``)
+and for a free worker count in it. One that never reached a worker in time is refused with
+BusyError (503); one stopped after it started is a QueryTimeoutError (422) that says how long it
+waited. A spare worker is kept started, so that the query after a killed one does not wait for a
+new process to boot.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
+import time
+from contextlib import nullcontext
 from itertools import islice
 from typing import Any
 
 import pyoxigraph as ox
 
+from ..admission import Admission
 from ..cache import Cache
 from ..errors import (
+    BusyError,
     MixingError,
     OntologyNotFoundError,
     QueryAbortedError,
@@ -283,19 +294,23 @@ class SparqlRunner:
         memory_limit_mb: int | None = 2048,
         stores_per_worker: int = 4,
         start_timeout_s: float = 60.0,
+        spares: int = 1,
+        admission: Admission | None = None,
     ) -> None:
         if workers < 1:
             raise ValueError("A SparqlRunner needs at least one worker.")
         self._memory_limit_mb = memory_limit_mb
+        self.admission = admission
         self._pool = WorkerPool(
             _run, workers=workers, name="sparql-worker", initializer=_open_stores, initargs=(stores_per_worker,),
-            memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s,
+            memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s, spares=spares,
         )
 
     def run(
         self, path: str | os.PathLike, query: str, *, timeout_s: float = 10.0, max_rows: int = 10_000
     ) -> dict[str, Any]:
-        """The results of a read-only query on an N-Triples file, as SPARQL 1.1 JSON."""
+        """The results of a read-only query on an N-Triples file, as SPARQL 1.1 JSON, within timeout_s in all."""
+        arrived = time.monotonic()
         if not timeout_s > 0 or max_rows < 0:
             raise ValueError("timeout_s must be positive and max_rows not negative.")
         check_query(query)
@@ -307,14 +322,30 @@ class SparqlRunner:
             ) from exc
         name = str(path)
         key = (name, stat.st_mtime_ns, stat.st_size)
-        try:
-            return self._pool.run((name, key, query, max_rows), timeout_s=timeout_s)
-        except TimedOut:
-            raise QueryTimeoutError(
-                f"The query ran past its time limit of {timeout_s:g} s and was stopped.", limit_s=timeout_s
-            ) from None
-        except Died as exc:
-            raise self._aborted(exc.exit_code) from None
+        started: list[float] = []
+        slot = self.admission.admit(wait_s=timeout_s) if self.admission is not None else nullcontext(0.0)
+        with slot:
+            try:
+                return self._pool.run(
+                    (name, key, query, max_rows), deadline=arrived + timeout_s,
+                    on_start=lambda pid: started.append(time.monotonic()),
+                )
+            except TimedOut as exc:
+                if not exc.started:
+                    retry = math.ceil(self.admission.retry_after_s) if self.admission is not None else 1
+                    raise BusyError(
+                        f"The server is busy: the query waited its whole time limit of {timeout_s:g} s for a "
+                        f"free SPARQL worker and never ran; try again in {retry} s.",
+                        kind="sparql", retry_after_s=retry,
+                    ) from None
+                waited_s = round(started[0] - arrived, 1) if started else 0.0
+                waited = f" ({waited_s:g} s of it waiting for a free worker)" if waited_s else ""
+                raise QueryTimeoutError(
+                    f"The query ran past its time limit of {timeout_s:g} s{waited} and was stopped.",
+                    limit_s=timeout_s, waited_s=waited_s,
+                ) from None
+            except Died as exc:
+                raise self._aborted(exc.exit_code) from None
 
     def close(self) -> None:
         """Stop every worker; a later run starts fresh ones."""
