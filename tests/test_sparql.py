@@ -14,6 +14,7 @@ import pyoxigraph as ox
 import pytest
 
 from mixing_kb.core.errors import (
+    BusyError,
     OntologyNotFoundError,
     QueryAbortedError,
     QueryError,
@@ -366,7 +367,7 @@ def test_a_query_that_exhausts_memory_stops_only_its_worker(nt_path):
 
 def test_a_worker_killed_from_outside_gives_a_clear_error_never_a_hang(nt_path):
     before = {p.pid for p in multiprocessing.active_children()}
-    lone = SparqlRunner(workers=1)
+    lone = SparqlRunner(workers=1, spares=0)
     try:
         assert lone.run(nt_path, "ASK {}")["boolean"] is True
         (idle,) = _workers_started(before)
@@ -394,7 +395,7 @@ def test_a_worker_killed_from_outside_gives_a_clear_error_never_a_hang(nt_path):
 
 def test_close_stops_the_workers_and_a_later_run_starts_fresh_ones(nt_path):
     before = {p.pid for p in multiprocessing.active_children()}
-    pool = SparqlRunner(workers=1)
+    pool = SparqlRunner(workers=1, spares=0)
     pool.run(nt_path, "ASK {}")
     assert len(_workers_started(before)) == 1
     pool.close()
@@ -509,3 +510,96 @@ def test_openapi_documents_the_endpoint(openapi):
     assert operation["requestBody"]["content"]["application/json"]["schema"]["$ref"].endswith("/SparqlRequest")
     assert {"200", "400", "404", "422"} <= set(operation["responses"])
     assert "subject, predicate and object" in openapi["components"]["schemas"]["SparqlResults"]["description"]
+
+
+# ---- admission: waits count in the limit, the excess is refused with 503 busy
+
+
+def _call(url: str, method: str = "GET", body: dict | None = None) -> tuple[int, dict, dict]:
+    """One request to a live server: status, headers, JSON body."""
+    import urllib.error
+    import urllib.request
+
+    data = json.dumps(body).encode() if body is not None else None
+    asked = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(asked, timeout=HANG_S) as response:
+            return response.status, dict(response.headers), json.loads(response.read() or b"null")
+    except urllib.error.HTTPError as exc:
+        return exc.code, dict(exc.headers), json.loads(exc.read() or b"null")
+
+
+def _drain(runner: SparqlRunner, threads: list[threading.Thread]) -> None:
+    """Stop every worker until the threads' queries have all answered (each close fails the running ones)."""
+    for thread in threads:
+        while thread.is_alive():
+            runner.close()
+            thread.join(1)
+
+
+def test_a_query_that_waited_for_the_only_worker_answers_within_its_limit(nt_path):
+    lone = SparqlRunner(workers=1, spares=0)
+    try:
+        lone.run(nt_path, "ASK {}")
+        (worker,) = _workers_started(set())
+        running = cpu_seconds(worker.pid)
+        out: list = []
+        runaway = threading.Thread(target=lambda: out.append(_raised(lone.run, nt_path, RUNAWAY, timeout_s=HANG_S)))
+        runaway.start()
+        wait_until(lambda: cpu_seconds(worker.pid) > running + 0.2, "the runaway query running in its worker")
+        with pytest.raises(BusyError) as info:
+            lone.run(nt_path, "ASK {}", timeout_s=1.0)
+        assert runaway.is_alive() and out == []  # answered while the runaway still held the only worker
+        assert info.value.status == 503 and info.value.fields["kind"] == "sparql"
+        assert "waited its whole time limit of 1 s" in info.value.message
+    finally:
+        _drain(lone, [runaway])
+    assert isinstance(out[0], QueryAbortedError)
+
+
+def _raised(call, *args, **kwargs):
+    try:
+        return call(*args, **kwargs)
+    except Exception as exc:
+        return exc
+
+
+def test_saturating_sparql_refuses_the_excess_while_cheap_requests_answer(tmp_path):
+    from app import create_app
+    from chromium import serve
+
+    app = create_app({
+        "INSTANCE_PATH": str(tmp_path / "instance"), "EXPENSIVE_MAX": 4, "SPARQL_WORKERS": 2,
+        "SPARQL_WAITING": 2, "SPARQL_WAIT_S": HANG_S, "SPARQL_TIMEOUT_S": HANG_S,
+    })
+    runner, admission = app.extensions["sparql_runner"], app.extensions["admission"]["sparql"]
+    answers: list = []
+    with serve(app) as url:
+        query = f"{url}/api/ontologies/mixing/sparql"
+        assert _call(query, "POST", {"query": "ASK {}"})[0] == 200  # the workers booted
+
+        def attack() -> None:
+            answers.append(_call(query, "POST", {"query": RUNAWAY, "timeout_s": HANG_S}))
+
+        clients = [threading.Thread(target=attack) for _ in range(4)]
+        try:
+            for client in clients[:2]:
+                client.start()
+            wait_until(lambda: answers or admission.in_use == 2, "two runaways admitted")
+            assert answers == []
+            for client in clients[2:]:
+                client.start()
+            wait_until(lambda: answers or admission.queued == 2, "two more queries waiting for a slot")
+            status, headers, body = _call(query, "POST", {"query": "ASK {}"})
+            assert answers == []  # refused while every admitted query is still running or waiting
+            assert status == 503 and body["error"]["code"] == "busy" and body["error"]["kind"] == "sparql"
+            assert headers["Retry-After"] == str(body["error"]["retry_after_s"])
+            assert "expensive work in all" in body["error"]["message"]
+            infer = {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"}
+            status, _, body = _call(f"{url}/api/infer", "POST", infer)
+            assert status == 200 and body["rule"]["name"] == "StirLiquidPowder"
+            assert _call(f"{url}/api/ontologies/mixing")[0] == 200
+            assert answers == [] and admission.in_use == 2 and admission.queued == 2
+        finally:
+            _drain(runner, clients)
+    assert sorted(status for status, _, _ in answers) == [422] * 4  # stopped with their workers, none a 5xx

@@ -6,13 +6,14 @@ import multiprocessing
 import os
 import signal
 import threading
+import time
 from pathlib import Path
 
 import pytest
 
 from mixing_kb.core.errors import QueryError
 from mixing_kb.core.workers import Died, QueueFull, TimedOut, WorkerPool, report
-from probes import wait_until
+from probes import HANG_S, wait_until
 
 # ---- tasks, run in the workers (importable by name, as "spawn" needs)
 
@@ -203,3 +204,54 @@ def test_close_fails_the_running_task_cancels_the_waiting_and_a_later_submit_sta
         running.result(10)
     assert not _alive_workers()
     assert pool.run((str(tmp_path), "after"), timeout_s=30) == "after"
+
+
+# ---- deadlines and spares
+
+
+def test_a_task_still_waiting_at_its_deadline_fails_at_once_and_leaves_the_queue(pools, tmp_path):
+    pool = pools(_wait_for, workers=1)
+    started = threading.Event()
+    busy = pool.submit((str(tmp_path / "go"), "busy"), timeout_s=HANG_S, on_start=lambda pid: started.set())
+    assert started.wait(HANG_S)
+    with pytest.raises(TimedOut) as info:
+        pool.run((str(tmp_path), "late"), timeout_s=30, deadline=time.monotonic() + 0.2)
+    assert info.value.started is False and "never ran" in str(info.value)
+    assert not busy.done() and pool.waiting == 0  # answered while the only worker was still busy
+    (tmp_path / "go").touch()
+    assert busy.result(HANG_S) == "busy"
+    assert pool.run((str(tmp_path), "next"), timeout_s=30, deadline=time.monotonic() + HANG_S) == "next"
+
+
+def test_a_deadline_bounds_the_run_as_well(pools, tmp_path):
+    pool = pools(_wait_for)
+    assert pool.run((str(tmp_path), "booted"), timeout_s=30) == "booted"  # a worker's boot counts in a deadline
+    with pytest.raises(TimedOut) as info:
+        pool.run((str(tmp_path / "never"),), deadline=time.monotonic() + 0.5)
+    assert info.value.started is True
+
+
+def test_a_spare_worker_started_before_a_kill_takes_the_next_task(pools, tmp_path):
+    pool = pools(_wait_for, workers=1, spares=1)
+    assert pool.run((str(tmp_path), "first"), timeout_s=30) == "first"
+    wait_until(lambda: len(_alive_workers()) == 2, "the spare worker starting")
+    before = {p.pid for p in _alive_workers()}
+    runaway: list[int] = []
+    with pytest.raises(TimedOut):
+        pool.run((str(tmp_path / "never"),), timeout_s=0.5, on_start=runaway.append)
+    nxt: list[int] = []
+    assert pool.run((str(tmp_path), "next"), timeout_s=30, on_start=nxt.append) == "next"
+    assert nxt[0] in before and nxt[0] != runaway[0]  # a process started before the kill, not a new one
+    wait_until(lambda: len(_alive_workers()) == 2 and runaway[0] not in {p.pid for p in _alive_workers()},
+               "a new spare replacing the killed worker")
+
+
+def test_spares_never_run_more_tasks_at_once_than_workers(pools, tmp_path):
+    pool = pools(_wait_for, workers=1, spares=2)
+    started = threading.Event()
+    first = pool.submit((str(tmp_path / "go"), 1), timeout_s=HANG_S, on_start=lambda pid: started.set())
+    assert started.wait(HANG_S)
+    second = pool.submit((str(tmp_path / "go"), 2), timeout_s=HANG_S)
+    assert pool.waiting == 1 and not second.running()
+    (tmp_path / "go").touch()
+    assert first.result(HANG_S) == 1 and second.result(HANG_S) == 2

@@ -404,7 +404,9 @@ class WorkerPool:
                 future.set_exception(task.waited_out())
                 return True, False, None
         if not worker.wait_ready(boot_s):
-            if boot_s < self.start_timeout_s and worker.process.is_alive():
+            if worker.process.exitcode is not None:  # killed while booting, by close() or from outside
+                return False, True, Died(worker.exit_code())
+            if boot_s < self.start_timeout_s:
                 future.set_exception(task.waited_out())  # still booting: it serves a later task
                 return True, False, None
             future.set_exception(MixingError(
