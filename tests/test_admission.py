@@ -96,3 +96,51 @@ def test_slots_come_back_when_the_job_raises():
     assert admission.in_use == 0
     with admission.admit():
         assert admission.in_use == 1
+
+
+def test_the_budget_counts_waiting_jobs_and_is_never_waited_for():
+    budget = Admission("expensive", running=2)
+    sparql = Admission("sparql", running=1, waiting=5, wait_s=60.0, within=budget)
+    started, release, out = threading.Event(), threading.Event(), []
+    holder = _hold(sparql, started, release, out)
+    assert started.wait(10)
+    waiter_out: list = []
+    waiter = _hold(sparql, threading.Event(), release, waiter_out)
+    wait_until(lambda: sparql.queued == 1, "the second job queueing")
+    assert budget.in_use == 2  # the one waiting holds a budget slot as the one running does
+    with pytest.raises(BusyError, match="2 jobs of expensive work in all are running or waiting"):
+        with sparql.admit():  # its own queue has room, the budget has none: refused at once
+            pass
+    assert sparql.queued == 1 and budget.in_use == 2
+    release.set()
+    holder.join(10)
+    waiter.join(10)
+    assert out == ["ran"] and waiter_out == ["ran"] and budget.in_use == 0 and sparql.in_use == 0
+
+
+def test_a_shorter_wait_asked_for_is_kept_and_a_longer_one_capped():
+    admission = Admission("sparql", running=1, waiting=1, wait_s=60.0)
+    started, release, out = threading.Event(), threading.Event(), []
+    holder = _hold(admission, started, release, out)
+    assert started.wait(10)
+    with pytest.raises(BusyError, match="within the wait limit"):
+        with admission.admit(wait_s=0.05):
+            pass
+    release.set()
+    holder.join(10)
+    short = Admission("graph", running=1, waiting=1, wait_s=0.05)
+    started, release = threading.Event(), threading.Event()
+    holder = _hold(short, started, release, [])
+    assert started.wait(10)
+    with pytest.raises(BusyError, match="within the wait limit"):
+        with short.admit(wait_s=3600.0):  # never past the configured wait
+            pass
+    release.set()
+    holder.join(10)
+
+
+def test_no_limit_at_all_when_running_is_none():
+    admission = Admission("sparql", running=None)
+    with admission.admit(), admission.admit(), admission.admit():
+        assert admission.in_use == 3
+    assert admission.in_use == 0

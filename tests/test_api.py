@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import threading
+
 import pytest
+
+from probes import HANG_S, wait_until
 
 
 def test_openapi_describes_the_endpoints(client):
@@ -151,3 +155,126 @@ def test_vendor_serves_the_npm_package_and_nothing_else(client):
     assert response.status_code == 200 and b"vis" in response.data[:2000]
     assert client.get("/vendor/left-pad/index.js").status_code == 404
     assert client.get("/vendor/vis-network/../../app.py").status_code == 404
+
+
+# ---- admission: graph builds and uploads never hold up cheap requests
+
+
+def _call(url: str, method: str = "GET", body: dict | None = None, *, data: bytes | None = None,
+          content_type: str = "application/json") -> tuple[int, dict, object]:
+    """One request to a live server: status, headers, JSON body (None for an empty one)."""
+    import json
+    import urllib.error
+    import urllib.request
+
+    if body is not None:
+        data = json.dumps(body).encode()
+    asked = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": content_type})
+    try:
+        with urllib.request.urlopen(asked, timeout=HANG_S) as response:
+            return response.status, dict(response.headers), json.loads(response.read() or b"null")
+    except urllib.error.HTTPError as exc:
+        return exc.code, dict(exc.headers), json.loads(exc.read() or b"null")
+
+
+def _upload(url: str, data: bytes, name: str) -> tuple[int, dict, object]:
+    boundary = "----mixing-test-boundary"
+    form = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{name}\"\r\n"
+            "Content-Type: application/rdf+xml\r\n\r\n").encode() + data + f"\r\n--{boundary}--\r\n".encode()
+    return _call(f"{url}/api/ontologies", "POST", data=form, content_type=f"multipart/form-data; boundary={boundary}")
+
+
+def _gate(obj, name: str) -> tuple[threading.Event, threading.Event]:
+    """Hold every call of obj.name at its start until the returned 'go' is set; 'entered' tells one began."""
+    entered, go, real = threading.Event(), threading.Event(), getattr(obj, name)
+
+    def gated(*args, **kwargs):
+        entered.set()
+        go.wait(HANG_S)
+        return real(*args, **kwargs)
+
+    setattr(obj, name, gated)
+    return entered, go
+
+
+INFER = {"task": "stir", "ingredients": ["milk", "flour"], "tool": "whisk", "container": "pot"}
+
+
+def test_uncached_graph_builds_past_their_queue_are_refused_while_cached_ones_answer(tmp_path):
+    from app import create_app
+    from chromium import serve
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    app = create_app({"INSTANCE_PATH": str(tmp_path / "instance"), "GRAPH_RUNNING": 1, "GRAPH_WAITING": 1,
+                      "GRAPH_WAIT_S": HANG_S})
+    graphs = app.extensions["admission"]["graph"]
+    answers: list = []
+    with serve(app) as url:
+        assert _call(f"{url}/api/ontologies/mixing/graph")[0] == 200  # built and cached before the attack
+        ids = []
+        for seed in range(3):
+            status, _, record = _upload(url, generate(800, seed=seed), f"big-{seed}.owl")
+            assert status == 201, record
+            ids.append(record["id"])
+        entered, go = _gate(app.extensions["ontology_store"], "triples")  # a build's first step
+
+        def build(ontology_id: str) -> None:
+            answers.append(_call(f"{url}/api/ontologies/{ontology_id}/graph"))
+
+        clients = [threading.Thread(target=build, args=(i,)) for i in ids[:2]]
+        try:
+            clients[0].start()
+            assert entered.wait(HANG_S)
+            clients[1].start()
+            wait_until(lambda: answers or graphs.queued == 1, "a second build waiting for the first")
+            status, headers, refused = _call(f"{url}/api/ontologies/{ids[2]}/graph")
+            assert answers == []  # refused at once, while the admitted build is still inside
+            assert status == 503 and refused["error"]["code"] == "busy" and refused["error"]["kind"] == "graph"
+            assert headers["Retry-After"] == str(refused["error"]["retry_after_s"])
+            status, _, cached = _call(f"{url}/api/ontologies/mixing/graph")
+            assert status == 200 and cached["nodes"]
+            assert _call(f"{url}/api/ontologies/mixing/search?q=whisk")[0] == 200
+            assert _call(f"{url}/api/infer", "POST", INFER)[0] == 200
+            assert _call(f"{url}/api/ontologies/{ids[2]}")[0] == 200  # its record is cheap
+            assert answers == [] and graphs.in_use == 1 and graphs.queued == 1
+        finally:
+            go.set()
+            for client in clients:
+                client.join(HANG_S)
+    assert sorted(status for status, _, _ in answers) == [200, 200]
+
+
+def test_uploads_past_their_queue_are_refused_while_reads_answer(tmp_path):
+    from app import create_app
+    from chromium import serve
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    app = create_app({"INSTANCE_PATH": str(tmp_path / "instance"), "UPLOAD_RUNNING": 1, "UPLOAD_WAITING": 0})
+    entered, go = _gate(app.extensions["ontology_store"], "add")
+    data = generate(200)
+    answers: list = []
+    with serve(app) as url:
+        first = threading.Thread(target=lambda: answers.append(_upload(url, data, "first.owl")))
+        try:
+            first.start()
+            assert entered.wait(HANG_S)
+            status, headers, refused = _upload(url, data, "second.owl")
+            assert answers == []
+            assert status == 503 and refused["error"]["kind"] == "upload" and "Retry-After" in headers
+            assert _call(f"{url}/api/ontologies")[0] == 200
+            assert _call(f"{url}/api/infer", "POST", INFER)[0] == 200
+        finally:
+            go.set()
+            first.join(HANG_S)
+    assert answers[0][0] == 201
+
+
+def test_expensive_max_zero_turns_admission_off(tmp_path):
+    from app import create_app
+
+    app = create_app({"INSTANCE_PATH": str(tmp_path / "instance"), "EXPENSIVE_MAX": 0})
+    kinds = app.extensions["admission"]
+    assert set(kinds) == {"sparql", "graph", "hermit", "upload"}
+    assert all(a.running is None and a.within is None for a in kinds.values())
+    on = create_app({"INSTANCE_PATH": str(tmp_path / "other")}).extensions["admission"]
+    assert all(a.within is on["sparql"].within and a.within.running == 4 for a in on.values())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import threading
 from itertools import combinations
 
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from mixing_kb.core.errors import NoRuleError
 from mixing_kb.core.knowledge import InferenceRequest
 from mixing_kb.core.knowledge.base import MIX
+from probes import HANG_S, wait_until
 
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="HermiT needs a Java runtime")
 
@@ -82,3 +84,53 @@ def test_without_java_the_reasoner_path_says_so_and_the_fast_path_works(client, 
     assert "Java" in err["message"]
     assert client.post("/api/infer", json=body).status_code == 200
 
+
+
+def _call(url: str, body: dict) -> tuple[int, dict, dict]:
+    """One POST to a live server: status, headers, JSON body."""
+    import json
+    import urllib.error
+    import urllib.request
+
+    asked = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
+                                   headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(asked, timeout=HANG_S) as response:
+            return response.status, dict(response.headers), json.loads(response.read())
+    except urllib.error.HTTPError as exc:
+        return exc.code, dict(exc.headers), json.loads(exc.read())
+
+
+def test_hermit_runs_one_at_a_time_refuses_past_its_queue_and_never_holds_up_the_fast_path(tmp_path):
+    from app import create_app
+    from chromium import serve
+    from mixing_kb.core.knowledge import reasoner
+
+    app = create_app({"INSTANCE_PATH": str(tmp_path / "instance"), "HERMIT_RUNNING": 1, "HERMIT_WAITING": 2,
+                      "HERMIT_WAIT_S": HANG_S})
+    hermit = app.extensions["admission"]["hermit"]
+    body = {"task": "stir", "ingredients": ["milk", "butter"], "tool": "whisk", "container": "pot"}
+    answers: list = []
+    with serve(app) as url:
+        def ask() -> None:
+            answers.append(_call(f"{url}/api/infer", {**body, "reasoner": "hermit"}))
+
+        clients = [threading.Thread(target=ask) for _ in range(3)]
+        with reasoner._LOCK:  # owlready2's lock, taken here so that the admitted run stays inside HermiT
+            clients[0].start()
+            wait_until(lambda: answers or hermit.in_use == 1, "one HermiT run admitted")
+            for client in clients[1:]:
+                client.start()
+            wait_until(lambda: answers or hermit.queued == 2, "two more HermiT requests waiting")
+            status, headers, refused = _call(f"{url}/api/infer", {**body, "reasoner": "hermit"})
+            assert answers == []  # refused at once, while the admitted run has not answered
+            assert status == 503 and refused["error"]["code"] == "busy" and refused["error"]["kind"] == "hermit"
+            assert headers["Retry-After"] == str(refused["error"]["retry_after_s"])
+            assert "1 hermit jobs are running and 2 waiting" in refused["error"]["message"]
+            status, _, fast = _call(f"{url}/api/infer", body)
+            assert status == 200 and fast["reasoner"] == "fast"
+            assert answers == [] and hermit.in_use == 1 and hermit.queued == 2
+        for client in clients:
+            client.join(HANG_S)
+    assert [status for status, _, _ in answers] == [200, 200, 200]
+    assert all(a["motions"] == fast["motions"] and a["reasoner"] == "hermit" for _, _, a in answers)
