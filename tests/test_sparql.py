@@ -269,7 +269,9 @@ def test_a_runaway_query_is_cut_off_its_worker_replaced_and_the_next_answered(ru
         runner.run(nt_path, RUNAWAY, timeout_s=1.0)
     assert info.value.status == 422 and info.value.code == "query_timeout"
     assert info.value.fields["limit_s"] == 1.0
-    after = _workers_started(set())
+    # answered at the kill; the killed process is reaped just after
+    after = wait_until(lambda: len(set(before) - set(found := _workers_started(set()))) == 1 and found,
+                       "the killed worker being reaped")
     (killed,) = set(before) - set(after)
     assert killed.exitcode == -signal.SIGKILL and len(set(after) - set(before)) == 1, (
         "the worker was not stopped and replaced"

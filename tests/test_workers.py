@@ -132,7 +132,7 @@ def test_a_task_past_its_time_limit_is_killed_and_a_fresh_worker_answers_next(po
         pool.run((str(tmp_path / "never"),), timeout_s=0.5)
     assert info.value.limit_s == 0.5
     assert pool.run((str(tmp_path), "next"), timeout_s=30) == "next"  # tmp_path exists: no wait
-    assert len(_alive_workers()) == 1
+    wait_until(lambda: len(_alive_workers()) == 1, "the killed worker being reaped, one worker left")
 
 
 def test_a_worker_that_exits_or_is_killed_is_reported_with_its_status(pools):

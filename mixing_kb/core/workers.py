@@ -8,10 +8,11 @@ A task past its time limit has its worker killed and fails with TimedOut; a work
 middle of a task (a signal, an exit, an abort at its memory limit) fails it with Died and the exit
 status. Either way a fresh worker is started at once, and the other workers carry on; with
 ``spares``, that many extra workers are kept started and idle, so that the next task does not wait
-for a new one to boot. Tasks wait in a queue while every worker is busy; past max_queued, submit
-raises QueueFull. A task given a ``deadline`` counts its wait for a worker in it: one still waiting
-at its deadline fails with TimedOut (``started`` false). Inside a task, report(message) reaches the
-task's on_message in the parent.
+for a new one to boot. ``niceness`` runs the workers below the parent's priority. Tasks wait in a
+queue while every worker is busy; past max_queued, submit raises QueueFull. A task given a
+``deadline`` counts its wait for a worker in it: one still waiting at its deadline fails with
+TimedOut (``started`` false). Inside a task, report(message) reaches the task's on_message in the
+parent.
 
 A worker stays for the next task, unless tasks_per_worker says how many it runs before it retires. It
 ignores Ctrl-C, which is the parent's to handle. Because of "spawn", work must be importable by name
@@ -21,6 +22,7 @@ and a program's main module must keep its start-up under ``if __name__ == "__mai
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 import signal
 import threading
@@ -150,6 +152,11 @@ class _Worker:
         )
         self.process.start()
         child.close()  # so that the worker's death reads as EOF here
+        if pool.niceness and self.process.pid is not None:
+            try:  # set from here so that the worker's own start-up already runs at its lower priority
+                os.setpriority(os.PRIO_PROCESS, self.process.pid, os.getpriority(os.PRIO_PROCESS, 0) + pool.niceness)
+            except (AttributeError, OSError):
+                pass  # no priorities on this platform
         self.generation = pool._generation
         self.ready = False
         self.tasks = 0
@@ -169,6 +176,12 @@ class _Worker:
         self.process.join(2)
         return self.process.exitcode
 
+    def kill(self) -> None:
+        """Send the worker SIGKILL, not waiting for its end (slow for a low-priority process on a busy machine)."""
+        with self._stopping:
+            if not self._stopped and self.process.is_alive():
+                self.process.kill()
+
     def stop(self, *, kill: bool = True) -> None:
         """Kill the worker, or with kill=False let it finish by closing its pipe; wait for its end. Idempotent."""
         with self._stopping:
@@ -182,6 +195,11 @@ class _Worker:
                 self.process.kill()
             self.process.join(5)
             self.conn.close()
+
+
+def _reap(worker: _Worker) -> None:
+    """Wait for a killed worker's end in the background: the next task should not wait for it."""
+    threading.Thread(target=worker.stop, name="worker-reaper", daemon=True).start()
 
 
 def _stop_all(workers: set) -> None:
@@ -206,12 +224,14 @@ class WorkerPool:
         tasks_per_worker: int | None = None,
         start_timeout_s: float = 60.0,
         spares: int = 0,
+        niceness: int = 0,
     ) -> None:
         if workers < 1 or spares < 0:
             raise ValueError("A WorkerPool needs at least one worker, and spares cannot be negative.")
         self.work = work
         self.size = workers
         self.spares = spares
+        self.niceness = niceness
         self.max_queued = max_queued
         self.name = name
         self.initializer = initializer
@@ -352,11 +372,13 @@ class WorkerPool:
                 assert worker is not None  # a task is kept below only with a worker to run it
                 keep, replace, failure = self._execute(worker, task)
                 failed = task.future
+                dead: _Worker | None = None
                 if keep and self.tasks_per_worker is not None and worker.tasks >= self.tasks_per_worker:
                     keep = False  # retired: the next task gets a new one
                     worker.stop(kill=False)
                 elif not keep:
-                    worker.stop()
+                    dead = worker
+                    dead.kill()  # its end is waited for in a thread of its own, never by a task
                 lost: tuple[_Task, Exception] | None = None
                 with self._lock:
                     if not keep:
@@ -365,6 +387,8 @@ class WorkerPool:
                     if self._generation != generation:
                         if failure is not None:
                             failed.set_exception(failure)
+                        if dead is not None:
+                            _reap(dead)
                         return  # closed meanwhile: the workers and the queue are not this thread's any more
                     task = self._queue.popleft() if self._queue else None
                     if worker is None and task is not None:
@@ -387,6 +411,8 @@ class WorkerPool:
                     failed.set_exception(failure)
                 if lost is not None:
                     lost[0].future.set_exception(lost[1])
+                if dead is not None:
+                    _reap(dead)
         finally:
             with self._lock:
                 self._threads.discard(threading.current_thread())
@@ -434,7 +460,7 @@ class WorkerPool:
             while True:
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
-                    worker.stop()
+                    worker.kill()
                     return False, True, TimedOut(task.timeout_s)
                 if not worker.conn.poll(left):
                     continue

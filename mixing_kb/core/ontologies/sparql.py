@@ -295,6 +295,7 @@ class SparqlRunner:
         stores_per_worker: int = 4,
         start_timeout_s: float = 60.0,
         spares: int = 1,
+        niceness: int = 10,
         admission: Admission | None = None,
     ) -> None:
         if workers < 1:
@@ -302,8 +303,9 @@ class SparqlRunner:
         self._memory_limit_mb = memory_limit_mb
         self.admission = admission
         self._pool = WorkerPool(
-            _run, workers=workers, name="sparql-worker", initializer=_open_stores, initargs=(stores_per_worker,),
-            memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s, spares=spares,
+            _run, workers=workers, name="sparql-worker", initializer=_open_stores,
+            initargs=(stores_per_worker,), memory_limit_mb=memory_limit_mb, start_timeout_s=start_timeout_s,
+            spares=spares, niceness=niceness,  # below the web server's threads: a runaway slows no cheap request
         )
 
     def run(
