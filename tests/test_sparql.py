@@ -14,7 +14,6 @@ import pyoxigraph as ox
 import pytest
 
 from mixing_kb.core.errors import (
-    BusyError,
     OntologyNotFoundError,
     QueryAbortedError,
     QueryError,
@@ -534,26 +533,27 @@ def _call(url: str, method: str = "GET", body: dict | None = None) -> tuple[int,
 def _drain(runner: SparqlRunner, threads: list[threading.Thread]) -> None:
     """Stop every worker until the threads' queries have all answered (each close fails the running ones)."""
     for thread in threads:
-        while thread.is_alive():
+        while thread.ident is not None and thread.is_alive():
             runner.close()
             thread.join(1)
 
 
 def test_a_query_that_waited_for_the_only_worker_answers_within_its_limit(nt_path):
+    before = {p.pid for p in multiprocessing.active_children()}
     lone = SparqlRunner(workers=1, spares=0)
+    out: list = []
+    runaway = threading.Thread(target=lambda: out.append(_raised(lone.run, nt_path, RUNAWAY, timeout_s=HANG_S)))
     try:
         lone.run(nt_path, "ASK {}")
-        (worker,) = _workers_started(set())
+        (worker,) = _workers_started(before)
         running = cpu_seconds(worker.pid)
-        out: list = []
-        runaway = threading.Thread(target=lambda: out.append(_raised(lone.run, nt_path, RUNAWAY, timeout_s=HANG_S)))
         runaway.start()
         wait_until(lambda: cpu_seconds(worker.pid) > running + 0.2, "the runaway query running in its worker")
-        with pytest.raises(BusyError) as info:
+        with pytest.raises(QueryTimeoutError) as info:
             lone.run(nt_path, "ASK {}", timeout_s=1.0)
         assert runaway.is_alive() and out == []  # answered while the runaway still held the only worker
-        assert info.value.status == 503 and info.value.fields["kind"] == "sparql"
-        assert "waited its whole time limit of 1 s" in info.value.message
+        assert info.value.status == 422 and info.value.fields["limit_s"] == 1.0
+        assert "waited its whole time limit of 1 s" in info.value.message and info.value.fields["waited_s"] > 0
     finally:
         _drain(lone, [runaway])
     assert isinstance(out[0], QueryAbortedError)

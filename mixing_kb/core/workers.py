@@ -429,9 +429,10 @@ class WorkerPool:
             if boot_s <= 0:
                 future.set_exception(task.waited_out())
                 return True, False, None
+        asked = time.monotonic()
         if not worker.wait_ready(boot_s):
-            if worker.process.exitcode is not None:  # killed while booting, by close() or from outside
-                return False, True, Died(worker.exit_code())
+            if worker.process.exitcode is not None or time.monotonic() - asked < boot_s:
+                return False, True, Died(worker.exit_code())  # its pipe closed early: killed or failed while booting
             if boot_s < self.start_timeout_s:
                 future.set_exception(task.waited_out())  # still booting: it serves a later task
                 return True, False, None

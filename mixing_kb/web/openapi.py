@@ -72,7 +72,7 @@ OPERATIONS = (
     Operation("/api/ontologies", "post", "uploadOntology",
               "Upload an ontology file in any syntax read (RDF/XML, Turtle, N-Triples, N3, JSON-LD, TriG, OWL/XML, "
               "functional, Manchester, OBO).",
-              (201, "The ontology was read and kept.", m.Ontology), body=UPLOAD, errors=(400, 413, 415, 422),
+              (201, "The ontology was read and kept.", m.Ontology), body=UPLOAD, errors=(400, 413, 415, 422, 503),
               location="The ontology's URL.",
               description="The syntax is recognised by content first, file name second. owl:imports are listed, "
                           "never fetched; external entities and DTDs, parameter entities, entity bombs and nesting "
@@ -89,40 +89,44 @@ OPERATIONS = (
     Operation("/api/ontologies/{id}/sparql", "post", "sparql",
               "Run one read-only SPARQL query (ASK, SELECT, CONSTRUCT, DESCRIBE) on an ontology, with a time limit.",
               (200, "The results as SPARQL 1.1 JSON.", m.SparqlResults), body=m.SparqlRequest,
-              parameters=(ONTOLOGY_ID,), errors=(400, 404, 413, 422),
+              parameters=(ONTOLOGY_ID,), errors=(400, 404, 413, 422, 503),
               description="Updates and SERVICE are refused (400 query_refused), as are queries over 100 KB or nested "
                           "over 200 brackets deep. A query past its time limit is stopped (422 query_timeout); one "
-                          "that exhausts the worker's memory is stopped too (422 query_aborted)."),
+                          "that exhausts the worker's memory is stopped too (422 query_aborted). The limit counts the "
+                          "query's wait for admission and a worker; too many queries running and waiting: 503 busy "
+                          "with Retry-After."),
     Operation("/api/openapi.json", "get", "openapi", "This document.",
               (200, "The OpenAPI document.", {"application/json": {"schema": {"type": "object"}}})),
     Operation("/api/ontologies/{id}/graph", "get", "graph",
               "The compact graph in vis-network's shape: named classes, class expressions as AND/OR/NOT/ONE OF "
               "nodes, restrictions as labelled edges, never a blank node.",
               (200, "Nodes with server-computed positions, edges, the groups for a legend, and stats.", m.Graph),
-              query=m.GraphQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404)),
+              query=m.GraphQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/search", "get", "search",
               "Named classes matching q, best first (exact, prefix, word, then fuzzy), each with its parents and "
               "children.", (200, "The hits.", m.SearchResults), query=m.SearchQuery, parameters=(ONTOLOGY_ID,),
-              errors=(400, 404)),
+              errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/query/subjects", "get", "querySubjects",
               "Classes that have at least one outgoing edge, optionally filtered by a label prefix or word.",
-              (200, "The subjects.", m.Subjects), query=m.SubjectsQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404)),
+              (200, "The subjects.", m.Subjects), query=m.SubjectsQuery, parameters=(ONTOLOGY_ID,),
+              errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/query/predicates", "get", "queryPredicates",
               "The predicates on a subject's outgoing edges (the subject may be a class or an expression node).",
               (200, "The predicates with how many objects each has.", m.Predicates), query=m.PredicatesQuery,
-              parameters=(ONTOLOGY_ID,), errors=(400, 404)),
+              parameters=(ONTOLOGY_ID,), errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/query/objects", "get", "queryObjects",
               "The nodes a subject reaches by a predicate.",
-              (200, "The objects.", m.Objects), query=m.ObjectsQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404)),
+              (200, "The objects.", m.Objects), query=m.ObjectsQuery, parameters=(ONTOLOGY_ID,),
+              errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/query", "post", "queryViews",
               "Chosen triples into views: one for the class hierarchy, one per class expression, each with its "
               "subgraph and a SPARQL ASK query that is true on the ontology.",
               (200, "The views.", m.QueryViews), body=m.QueryRequest, parameters=(ONTOLOGY_ID,),
-              errors=(400, 404, 413, 415)),
+              errors=(400, 404, 413, 415, 503)),
     Operation("/api/simulations", "post", "createSimulation",
               "Infer the plan, then run it on a simulated Panda in headless pybullet, in a worker process of its own.",
               (202, "Queued; poll status_url.", m.SimulationCreated), body=m.SimulationRequest,
-              errors=(400, 413, 415, 422, 429), location="The status URL.",
+              errors=(400, 413, 415, 422, 429, 503), location="The status URL.",
               description="The request is an inference request (as /api/infer) with optional settings. Bad requests "
                           "answer at once with the inference's errors; a tool that does not fit its motion answers 422 "
                           "infeasible_motion with the numbers unless settings.force is true. The container is held by "

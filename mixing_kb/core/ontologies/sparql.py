@@ -16,16 +16,14 @@ the worker rather than exhausting the machine's memory. Workers are started with
 program's main module must keep its start-up under ``if __name__ == "__main__":``.
 
 A query's time limit covers its whole stay: the wait for an admission slot (given ``admission``)
-and for a free worker count in it. One that never reached a worker in time is refused with
-BusyError (503); one stopped after it started is a QueryTimeoutError (422) that says how long it
-waited. A spare worker is kept started, so that the query after a killed one does not wait for a
-new process to boot.
+and for a free worker count in it: past it, the query is a QueryTimeoutError (422) that says how
+long it waited, also when it never reached a worker. A spare worker is kept started, so that the
+query after a killed one does not wait for a new process to boot.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import signal
@@ -39,7 +37,6 @@ import pyoxigraph as ox
 from ..admission import Admission
 from ..cache import Cache
 from ..errors import (
-    BusyError,
     MixingError,
     OntologyNotFoundError,
     QueryAbortedError,
@@ -334,11 +331,10 @@ class SparqlRunner:
                 )
             except TimedOut as exc:
                 if not exc.started:
-                    retry = math.ceil(self.admission.retry_after_s) if self.admission is not None else 1
-                    raise BusyError(
-                        f"The server is busy: the query waited its whole time limit of {timeout_s:g} s for a "
-                        f"free SPARQL worker and never ran; try again in {retry} s.",
-                        kind="sparql", retry_after_s=retry,
+                    raise QueryTimeoutError(
+                        f"The query waited its whole time limit of {timeout_s:g} s for a free SPARQL worker and "
+                        "never ran; try again, or with a longer timeout_s.",
+                        limit_s=timeout_s, waited_s=round(exc.waited_s, 1),
                     ) from None
                 waited_s = round(started[0] - arrived, 1) if started else 0.0
                 waited = f" ({waited_s:g} s of it waiting for a free worker)" if waited_s else ""
