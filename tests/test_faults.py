@@ -158,7 +158,7 @@ def test_half_written_uploads_are_never_listed_or_read_back(tmp_path, closing):
 
 
 def test_clients_uploading_and_querying_at_once_never_see_each_others_data(tmp_path, closing):
-    app = make_app(tmp_path / "instance")
+    app = make_app(tmp_path / "instance", EXPENSIVE_MAX=0)  # isolation, not the limits (tests/test_api.py has those)
     closing(app)
     names = [f"client{i}" for i in range(6)]
     start = threading.Barrier(len(names))
@@ -189,7 +189,7 @@ def test_clients_uploading_and_querying_at_once_never_see_each_others_data(tmp_p
 
 
 def test_many_requests_to_one_ontology_at_once_give_identical_answers(tmp_path, closing):
-    app = make_app(tmp_path / "instance")
+    app = make_app(tmp_path / "instance", EXPENSIVE_MAX=0)  # consistency, not the limits
     closing(app)
     # its graph is built by the first request
     oid = upload(app.test_client(), ontology("shared", 30), "shared.ttl")["id"]

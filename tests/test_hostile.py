@@ -686,7 +686,7 @@ def test_a_runaway_query_is_cut_off_at_the_configured_limit_and_its_worker_repla
 def test_a_runaway_query_holds_up_only_its_own_worker(tmp_path):
     # no time limit to race: the runaway runs until the test kills its worker
     app = create_app({"TESTING": True, "ONTOLOGY": str(DEFAULT_ONTOLOGY), "INSTANCE_PATH": str(tmp_path / "instance"),
-                      "SPARQL_TIMEOUT_S": HANG_S})
+                      "SPARQL_TIMEOUT_S": HANG_S, "SPARQL_SPARES": 0})
     others = _workers()
     try:
         _ask(app.test_client())  # one worker started, the store loaded, now idle

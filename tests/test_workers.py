@@ -225,7 +225,7 @@ def test_a_task_still_waiting_at_its_deadline_fails_at_once_and_leaves_the_queue
 
 def test_a_deadline_bounds_the_run_as_well(pools, tmp_path):
     pool = pools(_wait_for)
-    assert pool.run((str(tmp_path), "booted"), timeout_s=30) == "booted"  # a worker's boot counts in a deadline
+    assert pool.run((str(tmp_path), "booted"), timeout_s=30) == "booted"
     with pytest.raises(TimedOut) as info:
         pool.run((str(tmp_path / "never"),), deadline=time.monotonic() + 0.5)
     assert info.value.started is True

@@ -10,9 +10,9 @@ status. Either way a fresh worker is started at once, and the other workers carr
 ``spares``, that many extra workers are kept started and idle, so that the next task does not wait
 for a new one to boot. ``niceness`` runs the workers below the parent's priority. Tasks wait in a
 queue while every worker is busy; past max_queued, submit raises QueueFull. A task given a
-``deadline`` counts its wait for a worker in it: one still waiting at its deadline fails with
-TimedOut (``started`` false). Inside a task, report(message) reaches the task's on_message in the
-parent.
+``deadline`` counts its wait for a busy worker in it (not a worker's start-up): one still waiting
+at its deadline fails with TimedOut (``started`` false). Inside a task, report(message) reaches
+the task's on_message in the parent.
 
 A worker stays for the next task, unless tasks_per_worker says how many it runs before it retires. It
 ignores Ctrl-C, which is the parent's to handle. Because of "spawn", work must be importable by name
@@ -198,7 +198,8 @@ class _Worker:
 
 
 def _reap(worker: _Worker) -> None:
-    """Wait for a killed worker's end in the background: the next task should not wait for it."""
+    """Wait for a killed worker's end, for a moment here and then in the background: its task should not wait long."""
+    worker.process.join(1.0)
     threading.Thread(target=worker.stop, name="worker-reaper", daemon=True).start()
 
 
@@ -378,7 +379,7 @@ class WorkerPool:
                     worker.stop(kill=False)
                 elif not keep:
                     dead = worker
-                    dead.kill()  # its end is waited for in a thread of its own, never by a task
+                    dead.kill()  # its end is waited for a moment, then in a thread of its own
                 lost: tuple[_Task, Exception] | None = None
                 with self._lock:
                     if not keep:
@@ -388,7 +389,7 @@ class WorkerPool:
                         if failure is not None:
                             failed.set_exception(failure)
                         if dead is not None:
-                            _reap(dead)
+                            threading.Thread(target=dead.stop, daemon=True).start()  # not under the lock
                         return  # closed meanwhile: the workers and the queue are not this thread's any more
                     task = self._queue.popleft() if self._queue else None
                     if worker is None and task is not None:
@@ -407,12 +408,12 @@ class WorkerPool:
                     # started now, so that the next task does not wait for it to boot
                     self._top_up(replace=replace)
                 # reported once the replacement is started, so whoever sees the failure finds the pool whole
+                if dead is not None:
+                    _reap(dead)
                 if failure is not None:
                     failed.set_exception(failure)
                 if lost is not None:
                     lost[0].future.set_exception(lost[1])
-                if dead is not None:
-                    _reap(dead)
         finally:
             with self._lock:
                 self._threads.discard(threading.current_thread())
@@ -423,19 +424,13 @@ class WorkerPool:
         future = task.future
         if not future.set_running_or_notify_cancel():
             return True, False, None
-        boot_s = self.start_timeout_s  # starting a worker is not the task's time, unless it has a deadline
-        if task.deadline is not None:
-            boot_s = min(boot_s, task.deadline - time.monotonic())
-            if boot_s <= 0:
-                future.set_exception(task.waited_out())
-                return True, False, None
         asked = time.monotonic()
-        if not worker.wait_ready(boot_s):
-            if worker.process.exitcode is not None or time.monotonic() - asked < boot_s:
+        if task.deadline is not None and asked >= task.deadline:
+            future.set_exception(task.waited_out())
+            return True, False, None
+        if not worker.wait_ready(self.start_timeout_s):
+            if worker.process.exitcode is not None or time.monotonic() - asked < self.start_timeout_s:
                 return False, True, Died(worker.exit_code())  # its pipe closed early: killed or failed while booting
-            if boot_s < self.start_timeout_s:
-                future.set_exception(task.waited_out())  # still booting: it serves a later task
-                return True, False, None
             future.set_exception(MixingError(
                 f"The {self.name} process did not start within {self.start_timeout_s:g} s (exit code "
                 f"{worker.process.exitcode}); a main module that does work on import needs an "
@@ -455,8 +450,9 @@ class WorkerPool:
             return True, False, None
         worker.tasks += 1
         deadline = None if task.timeout_s is None else time.monotonic() + task.timeout_s
-        if task.deadline is not None:
-            deadline = task.deadline if deadline is None else min(deadline, task.deadline)
+        if task.deadline is not None:  # starting a worker is not the task's time: the deadline moves by it
+            moved = task.deadline + (time.monotonic() - asked)
+            deadline = moved if deadline is None else min(deadline, moved)
         try:
             while True:
                 left = None if deadline is None else deadline - time.monotonic()

@@ -48,7 +48,7 @@ def create_app(test_config: dict | None = None) -> Flask:
         # Admission, per server process: expensive jobs of all kinds running or waiting at once (0: no
         # limits at all), kept below the threads of a process so that cheap requests always find one free
         EXPENSIVE_MAX=4,
-        SPARQL_WORKERS=2, SPARQL_WAITING=2, SPARQL_WAIT_S=10.0,
+        SPARQL_WORKERS=2, SPARQL_SPARES=1, SPARQL_WAITING=2, SPARQL_WAIT_S=10.0,
         GRAPH_RUNNING=1, GRAPH_WAITING=2, GRAPH_WAIT_S=20.0,
         HERMIT_RUNNING=1, HERMIT_WAITING=2, HERMIT_WAIT_S=10.0,
         UPLOAD_RUNNING=1, UPLOAD_WAITING=2, UPLOAD_WAIT_S=20.0,
@@ -72,8 +72,8 @@ def create_app(test_config: dict | None = None) -> Flask:
     app.extensions["mixing_engine"] = mixing_kb.engine(Path(app.config["ONTOLOGY"]))
     admission = app.extensions["admission"] = _admission(app.config)
     app.extensions["sparql_runner"] = SparqlRunner(
-        workers=app.config["SPARQL_WORKERS"], memory_limit_mb=app.config["SPARQL_MEMORY_MB"],
-        admission=admission["sparql"],
+        workers=app.config["SPARQL_WORKERS"], spares=app.config["SPARQL_SPARES"],
+        memory_limit_mb=app.config["SPARQL_MEMORY_MB"], admission=admission["sparql"],
     )
     app.extensions["ontology_store"] = OntologyStore(
         Path(app.instance_path) / "ontologies", bundled=Path(app.config["ONTOLOGY"])
