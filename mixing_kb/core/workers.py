@@ -8,10 +8,10 @@ A task past its time limit has its worker killed and fails with TimedOut; a work
 middle of a task (a signal, an exit, an abort at its memory limit) fails it with Died and the exit
 status. Either way a fresh worker is started at once, and the other workers carry on; with
 ``spares``, that many extra workers are kept started and idle, so that the next task does not wait
-for a new one to boot. ``niceness`` runs the workers below the parent's priority. Tasks wait in a
+for a new one to boot. ``niceness`` runs the workers' tasks below the parent's priority. Tasks wait in a
 queue while every worker is busy; past max_queued, submit raises QueueFull. A task given a
-``deadline`` counts its wait for a busy worker in it (not a worker's start-up): one still waiting
-at its deadline fails with TimedOut (``started`` false). Inside a task, report(message) reaches
+``deadline`` counts its wait for a worker in it (but not the pool's very first start-up): one still
+waiting at its deadline fails with TimedOut (``started`` false). Inside a task, report(message) reaches
 the task's on_message in the parent.
 
 A worker stays for the next task, unless tasks_per_worker says how many it runs before it retires. It
@@ -84,7 +84,9 @@ def report(message: Any) -> None:
     _parent.send(("message", message))
 
 
-def _main(conn, work: Callable, initializer: Callable | None, initargs: tuple, memory_limit_mb: int | None) -> None:
+def _main(
+    conn, work: Callable, initializer: Callable | None, initargs: tuple, memory_limit_mb: int | None, niceness: int = 0
+) -> None:
     """A worker's life: answer tasks from the parent until it closes the pipe."""
     global _parent
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -98,6 +100,11 @@ def _main(conn, work: Callable, initializer: Callable | None, initargs: tuple, m
             pass  # no address-space limit on this platform; the time limit still holds
     if initializer is not None:
         initializer(*initargs)
+    if niceness:
+        try:  # after start-up, which runs at full priority so that a replacement is soon ready
+            os.nice(niceness)
+        except (AttributeError, OSError):
+            pass  # no priorities on this platform
     _parent = conn
     conn.send(("ready", None))
     while True:
@@ -147,16 +154,11 @@ class _Worker:
     def __init__(self, pool: WorkerPool) -> None:
         self.conn, child = pool._context.Pipe()
         self.process = pool._context.Process(
-            target=_main, args=(child, pool.work, pool.initializer, pool.initargs, pool.memory_limit_mb),
+            target=_main, args=(child, pool.work, pool.initializer, pool.initargs, pool.memory_limit_mb, pool.niceness),
             name=pool.name, daemon=True,
         )
         self.process.start()
         child.close()  # so that the worker's death reads as EOF here
-        if pool.niceness and self.process.pid is not None:
-            try:  # set from here so that the worker's own start-up already runs at its lower priority
-                os.setpriority(os.PRIO_PROCESS, self.process.pid, os.getpriority(os.PRIO_PROCESS, 0) + pool.niceness)
-            except (AttributeError, OSError):
-                pass  # no priorities on this platform
         self.generation = pool._generation
         self.ready = False
         self.tasks = 0
@@ -245,6 +247,7 @@ class WorkerPool:
         self._all: set[_Worker] = set()
         self._idle: list[_Worker] = []  # the most recently used last: its caches are the warmest
         self._busy = 0  # tasks holding a worker: at most size, whatever the spares
+        self._warm = False  # a worker has been ready once: from then on a start-up counts in a deadline
         self._queue: deque[_Task] = deque()
         self._threads: set[threading.Thread] = set()
         self._generation = 0  # bumped by close(): what an older generation holds is not handed on
@@ -314,6 +317,7 @@ class WorkerPool:
             waiting = list(self._queue)
             self._queue.clear()
             self._busy = 0
+            self._warm = False
             threads = [t for t in self._threads if t is not threading.current_thread()]
         for task in waiting:
             task.future.cancel()
@@ -428,9 +432,16 @@ class WorkerPool:
         if task.deadline is not None and asked >= task.deadline:
             future.set_exception(task.waited_out())
             return True, False, None
-        if not worker.wait_ready(self.start_timeout_s):
-            if worker.process.exitcode is not None or time.monotonic() - asked < self.start_timeout_s:
+        warm = self._warm
+        boot_s = self.start_timeout_s
+        if warm and task.deadline is not None:
+            boot_s = min(boot_s, task.deadline - asked)
+        if not worker.wait_ready(boot_s):
+            if worker.process.exitcode is not None or time.monotonic() - asked < boot_s:
                 return False, True, Died(worker.exit_code())  # its pipe closed early: killed or failed while booting
+            if boot_s < self.start_timeout_s:
+                future.set_exception(task.waited_out())  # still starting: it serves a later task
+                return True, False, None
             future.set_exception(MixingError(
                 f"The {self.name} process did not start within {self.start_timeout_s:g} s (exit code "
                 f"{worker.process.exitcode}); a main module that does work on import needs an "
@@ -450,8 +461,9 @@ class WorkerPool:
             return True, False, None
         worker.tasks += 1
         deadline = None if task.timeout_s is None else time.monotonic() + task.timeout_s
-        if task.deadline is not None:  # starting a worker is not the task's time: the deadline moves by it
-            moved = task.deadline + (time.monotonic() - asked)
+        self._warm = True
+        if task.deadline is not None:  # the pool's first start-up is not the task's time: the deadline moves by it
+            moved = task.deadline + (0.0 if warm else time.monotonic() - asked)
             deadline = moved if deadline is None else min(deadline, moved)
         try:
             while True:
