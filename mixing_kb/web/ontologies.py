@@ -63,7 +63,8 @@ def upload_ontology():
     data = upload.read(limit + 1)
     if len(data) > limit:
         raise _too_large()
-    record = _store().add(data, filename=upload.filename)
+    with current_app.extensions["admission"]["upload"].admit():
+        record = _store().add(data, filename=upload.filename)
     if len(data) > 1 << 20:
         del data
         release_memory()  # the parse of a big file leaves much garbage behind

@@ -7,10 +7,12 @@ answers are parts built on demand from a compact index of its triples (see neigh
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import orjson
 
+from ..admission import Admission
 from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
@@ -93,8 +95,9 @@ class Explorer:
     """Builds and caches the Explored of each ontology in a store, keyed by id and version, within max_bytes."""
 
     def __init__(self, store, *, size: int = 8, max_bytes: int = 384 << 20,
-                 max_triples: int = GRAPH_MAX_TRIPLES) -> None:
+                 max_triples: int = GRAPH_MAX_TRIPLES, admission: Admission | None = None) -> None:
         self.store = store
+        self.admission = admission  # bounds the builds, and the waits for a build, of what is not cached
         self.size = size
         self.max_triples = max_triples
         # three quarters for graphs and indexes, one for their JSON; a graph alone over the budget is
@@ -109,7 +112,12 @@ class Explorer:
             self.sweep()
         record = self.store.get(ontology_id)
         key = (ontology_id, getattr(record, "created", None))
-        return self._cache.get_or_build(key, lambda: self._explore(ontology_id, key, record))
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        with self.admission.admit() if self.admission is not None else nullcontext():
+            # one build per key at a time
+            return self._cache.get_or_build(key, lambda: self._explore(ontology_id, key, record))
 
     def sweep(self) -> None:
         """Drop what is kept of ontologies deleted or replaced since, by this worker or another."""
