@@ -32,7 +32,7 @@ from .graph import (
     _Builder,
 )
 from .layout import radial_layout
-from .query_builder import MAX_SUGGESTIONS, QueryBuilder
+from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes
 
 __all__ = ["TripleIndex", "Neighbourhood", "PartQueryBuilder", "skeleton", "DEFAULT_LIMIT"]
 
@@ -452,15 +452,8 @@ class PartQueryBuilder:
         self._lock = threading.Lock()
 
     def subjects(self, *, q: str = "", limit: int = MAX_SUGGESTIONS) -> list[dict]:
-        q = q.casefold().strip()
-        out: list[dict] = []
-        for node in self.skeleton.classes():  # every class has an edge: to its superclasses, or to Thing
-            label = node.label.casefold()
-            if q and not (label.startswith(q) or f" {q}" in f" {label}"):
-                continue
-            out.append({"id": node.id, "label": node.label, "kind": node.kind, "group": node.group, "iri": node.iri})
-        out.sort(key=lambda d: (str(d["label"]).casefold(), str(d["id"])))
-        return out[:limit]
+        # every class has an edge: to its superclasses, or to Thing
+        return matching_classes(self.skeleton.classes(), q, limit)
 
     def _owner(self, subject: str) -> str | None:
         if subject in self.skeleton.nodes:

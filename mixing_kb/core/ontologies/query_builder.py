@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..errors import RequestError
 from ..models import MAX_TRIPLES
-from .graph import PREFIXES, Edge, OntologyGraph
+from .graph import PREFIXES, Edge, Node, OntologyGraph
 
 __all__ = ["QueryBuilder", "HIERARCHY_KINDS"]
 
@@ -26,6 +27,19 @@ class _Triple:
     subject: str
     predicate: str
     object: str
+
+
+def matching_classes(nodes: Iterable[Node], q: str, limit: int) -> list[dict]:
+    """The nodes whose label starts with q or has a word starting with it, by label, at most limit."""
+    q = q.casefold().strip()
+    out: list[dict[str, str | None]] = []
+    for node in nodes:
+        label = node.label.casefold()
+        if q and not (label.startswith(q) or f" {q}" in f" {label}"):
+            continue
+        out.append({"id": node.id, "label": node.label, "kind": node.kind, "group": node.group, "iri": node.iri})
+    out.sort(key=lambda d: (str(d["label"]).casefold(), str(d["id"])))
+    return out[:limit]
 
 
 class QueryBuilder:
@@ -50,17 +64,7 @@ class QueryBuilder:
 
     def subjects(self, *, q: str = "", limit: int = MAX_SUGGESTIONS) -> list[dict]:
         """Named classes that have at least one outgoing edge, filtered by a label prefix or word."""
-        q = q.casefold().strip()
-        out: list[dict[str, str | None]] = []
-        for node in self.graph.classes():
-            if not self.graph.out_edges.get(node.id):
-                continue
-            label = node.label.casefold()
-            if q and not (label.startswith(q) or f" {q}" in f" {label}"):
-                continue
-            out.append({"id": node.id, "label": node.label, "kind": node.kind, "group": node.group, "iri": node.iri})
-        out.sort(key=lambda d: (str(d["label"]).casefold(), str(d["id"])))
-        return out[:limit]
+        return matching_classes((n for n in self.graph.classes() if self.graph.out_edges.get(n.id)), q, limit)
 
     def predicates(self, subject: str) -> list[dict]:
         """The predicates on the subject's outgoing edges, with how many objects each has."""
