@@ -597,7 +597,8 @@ def test_an_element_with_too_many_attributes_is_refused_before_parsing_naming_it
     assert not parsers
     error = caught.value
     assert error.fields["reason"] == "attributes" and error.fields["limit"] == MAX_XML_ATTRIBUTES
-    assert error.fields["line"] == 3 and "line 3" in error.message and str(MAX_XML_ATTRIBUTES + 1) in error.message
+    assert error.fields["line"] == 3 and "line 3" in error.message
+    assert f"more than {MAX_XML_ATTRIBUTES} attributes" in error.message
     assert len(load_bytes(attributes_on_one_element(MAX_XML_ATTRIBUTES)).triples) == MAX_XML_ATTRIBUTES - 1
 
 

@@ -46,9 +46,8 @@ def _too_large(*, parsing: bool = False) -> UploadTooLargeError:
     return UploadTooLargeError(f"The upload is larger than the limit of {size(limit)}.", limit_bytes=limit)
 
 
-@bp.post("")
-@form_upload
-def upload_ontology():
+def _uploaded_file() -> tuple[bytes, str | None]:
+    """The bytes and file name of the form's field 'file', within the upload limit."""
     try:
         upload = request.files.get("file")
     except RequestEntityTooLarge:
@@ -63,8 +62,16 @@ def upload_ontology():
     data = upload.read(limit + 1)
     if len(data) > limit:
         raise _too_large()
+    return data, upload.filename
+
+
+@bp.post("")
+@form_upload
+def upload_ontology():
+    # reading the multipart form is part of the expensive work, so it is admitted too
     with current_app.extensions["admission"]["upload"].admit():
-        record = _store().add(data, filename=upload.filename)
+        data, filename = _uploaded_file()
+        record = _store().add(data, filename=filename)
     if len(data) > 1 << 20:
         del data
         release_memory()  # the parse of a big file leaves much garbage behind

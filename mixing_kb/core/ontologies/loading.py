@@ -36,6 +36,7 @@ import os
 import re
 import xml.parsers.expat
 from dataclasses import dataclass, field
+from itertools import islice
 from pathlib import PurePosixPath
 from typing import Literal
 
@@ -619,8 +620,8 @@ class _Refused(Exception):
 def _check_xml(data: bytes, fmt: str) -> None:
     """Well-formedness with a line number, and bounded nesting, before any parser runs."""
     if fmt == "rdfxml":
+        _check_attributes(data, fmt)  # first: the cheapest refusal, of the most expensive files to check
         _check_xml_fast(data, fmt)
-        _check_attributes(data, fmt)
         _check_namespaces(data, fmt)
     # OWL/XML goes to py-horned-owl, whose stack the exact check in _parse_owl protects.
 
@@ -675,12 +676,13 @@ def _check_attributes(data: bytes, fmt: str) -> None:
     pos = 0
     while m := _MANY_EQUALS.search(data, pos):
         tag = _TAG.match(data, m.start())
-        count = len(_ATTRIBUTE.findall(tag.group())) if tag else 0
+        # counting stops past the limit: the regex engine holds the GIL, and a hostile element may be megabytes
+        count = sum(1 for _ in islice(_ATTRIBUTE.finditer(tag.group()), MAX_XML_ATTRIBUTES + 1)) if tag else 0
         if count > MAX_XML_ATTRIBUTES:
             line = _line(data, m.start())
             raise UnsafeInputError(
-                f"The {FORMATS[fmt]} file has an element with {count} attributes and namespace declarations "
-                f"(line {line}), more than {MAX_XML_ATTRIBUTES}; such elements are refused, as the parser "
+                f"The {FORMATS[fmt]} file has an element with more than {MAX_XML_ATTRIBUTES} attributes and "
+                f"namespace declarations (line {line}); such elements are refused, as the parser "
                 "slows down with the square of their number.",
                 format=fmt, reason="attributes", limit=MAX_XML_ATTRIBUTES, line=line,
             )
