@@ -1,7 +1,7 @@
-"""Load on a real WSGI server: gunicorn on loopback, driven by wrk (or a Python client), for
+"""Load on the production server: `mixing-kb serve` on loopback, driven by wrk (or a Python client), for
 /api/infer and for graph requests; throughput, latency percentiles and errors.
 
-    python benchmarks/load.py                   # 20 s per endpoint, 2 gunicorn workers
+    python benchmarks/load.py                   # 20 s per endpoint, 2 workers x 8 threads
     python benchmarks/load.py --duration 5      # quicker
 
 Goal on two cores: at least 500 inference requests per second, p99 under 50 ms, no errors.
@@ -73,8 +73,8 @@ def free_port() -> int:
 def start_server(workers: int, threads: int, instance: Path) -> tuple[subprocess.Popen, int]:
     port = free_port()
     env = {**os.environ, "MIXING_INSTANCE_PATH": str(instance)}
-    cmd = [sys.executable, "-m", "gunicorn", "--bind", f"127.0.0.1:{port}", "--workers", str(workers),
-           "--worker-class", "gthread", "--threads", str(threads), "--log-level", "warning", "app:create_app()"]
+    cmd = [sys.executable, "-m", "mixing_kb.web.console", "serve", "--port", str(port), "--workers", str(workers),
+           "--threads", str(threads)]
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, start_new_session=True)
     deadline = time.time() + 60
     while time.time() < deadline:
@@ -86,7 +86,34 @@ def start_server(workers: int, threads: int, instance: Path) -> tuple[subprocess
         except OSError:
             time.sleep(0.2)
     proc.kill()
-    raise SystemExit("gunicorn did not start within 60 s")
+    raise SystemExit("mixing-kb serve did not start within 60 s")
+
+
+def warm(port: int, paths: list[str], *, connections: int) -> None:
+    """Ask for every path from many connections at once until all answer 200: every worker has built its graph.
+
+    A cold worker builds an ontology's graph once, admitting a few waiters and answering the rest
+    503 busy; that start-up is not what the benchmark measures.
+    """
+    def ask(path: str, out: list) -> None:
+        try:
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+            conn.request("GET", path)
+            out.append(conn.getresponse().status)
+        except OSError:
+            out.append(None)
+
+    for _ in range(100):
+        statuses: list = []
+        threads = [threading.Thread(target=ask, args=(p, statuses)) for p in paths for _ in range(connections)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        if all(s == 200 for s in statuses):
+            return
+        time.sleep(0.2)
+    raise SystemExit("the graph and search did not answer 200 from every worker")
 
 
 def wrk(port: int, path: str, script: str, *, duration: int, connections: int, threads: int) -> dict:
@@ -157,15 +184,17 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=int, default=20)
     parser.add_argument("--connections", type=int, default=16)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--threads", type=int, default=4)
+    parser.add_argument("--threads", type=int, default=8)
     args = parser.parse_args(argv)
 
     instance = Path(tempfile.mkdtemp(prefix="load-instance-"))
     proc, port = start_server(args.workers, args.threads, instance)
     use_wrk = shutil.which("wrk") is not None
-    print(f"gunicorn: {args.workers} workers x {args.threads} threads on 127.0.0.1:{port}; "
+    print(f"mixing-kb serve: {args.workers} workers x {args.threads} threads on 127.0.0.1:{port}; "
           f"load: {'wrk' if use_wrk else 'Python client'}, {args.connections} connections, {args.duration} s each")
     try:
+        warm(port, ["/api/ontologies/mixing/graph", "/api/ontologies/mixing/search?q=whi"],
+             connections=args.connections)
         bodies = [json.dumps(b) for b in INFER]
         rows = []
         for name, path, post in (("POST /api/infer", "/api/infer", True),

@@ -33,3 +33,7 @@ def main() -> None:
     group = FlaskGroup(create_app=lambda: create_app(), help="The mixing knowledge base and its web app.")
     group.add_command(serve_command)
     group.main(prog_name="mixing-kb")
+
+
+if __name__ == "__main__":
+    main()
