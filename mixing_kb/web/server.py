@@ -19,6 +19,7 @@ import http
 import json
 import selectors
 import socket
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -227,11 +228,16 @@ class _Conn(TConn):
         self.linger_until = 0.0
 
 
+SWITCH_INTERVAL_S = 0.001  # Python's default is 5 ms
+
+
 class BufferedWorker(ThreadWorker):
     """gunicorn's gthread worker, with every request read whole in the event loop before a thread gets it."""
 
     def load_wsgi(self) -> None:
         super().load_wsgi()
+        # a cheap request waits for the interpreter at most this long behind a thread parsing a big upload
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         overrides = getattr(self.app, "limits", {})
         self.limits = Limits.from_config(getattr(self.wsgi, "config", {}), **overrides)
         self._reading: set[_Conn] = set()
