@@ -20,7 +20,8 @@ def _snake(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
 
 
-def _is_api() -> bool:
+def is_api() -> bool:
+    """Whether the request is one of the JSON API's, under /api."""
     return request.path == "/api" or request.path.startswith("/api/")
 
 
@@ -71,7 +72,7 @@ def register_error_handlers(app: Flask) -> None:
 
     @app.errorhandler(HTTPException)
     def http_error(exc: HTTPException):
-        if not _is_api():
+        if not is_api():
             return exc
         code = _snake(exc.name)
         message = exc.description or exc.name
@@ -89,7 +90,7 @@ def register_error_handlers(app: Flask) -> None:
     @app.errorhandler(Exception)
     def unexpected(exc: Exception):
         app.logger.exception("unexpected error")
-        if not _is_api():
+        if not is_api():
             return "Internal Server Error", 500
         message = "The server failed on this request; it has been logged."
         return error_response({"code": "internal_error", "message": message}, 500)

@@ -17,6 +17,8 @@ Model = TypeVar("Model", bound=BaseModel)
 # Far beyond any number a request here needs, and far below where reading one costs anything.
 MAX_DIGITS = 100
 _SURROGATE = re.compile("[\ud800-\udfff]")  # json.loads joins a pair into one character: what is left is alone
+# UTF-8 cannot carry a surrogate, so one can only come from an escape: most bodies need no walk at all
+_SURROGATE_ESCAPE = re.compile(rb"\\u[dD][89a-fA-F]")
 
 
 def size(limit: int) -> str:
@@ -54,7 +56,7 @@ def json_body() -> Any:
         raise InvalidJSONError("The request body nests too deeply to be read.") from exc
     except ValueError as exc:  # whatever else the decoder cannot turn into a Python value
         raise InvalidJSONError("The request body holds a value that cannot be read.") from exc
-    where = _surrogate(value)
+    where = _surrogate(value) if _SURROGATE_ESCAPE.search(raw) else None
     if where is not None:
         raise InvalidJSONError(
             f"The request body holds a lone surrogate (an escape such as \\ud800 that is half of a pair) {where}; "

@@ -16,6 +16,7 @@ from flask import Flask, Response, current_app, g, request
 from flask.sessions import SecureCookieSessionInterface
 
 from ..core.errors import CrossSiteError, UnsupportedMediaTypeError
+from .errors import is_api
 
 __all__ = ["HEADERS", "init_app", "form_upload"]
 
@@ -59,7 +60,7 @@ def _cross_site() -> bool:
 def _guard() -> None:
     if _cross_site():
         g.mixing_no_session = True  # read it, maybe, but never write it: its cookie is the other site's doing
-    if request.method not in WRITES or not (request.path == "/api" or request.path.startswith("/api/")):
+    if request.method not in WRITES or not is_api():
         return
     if g.get("mixing_no_session"):
         raise CrossSiteError(
