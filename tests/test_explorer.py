@@ -79,7 +79,7 @@ def test_forget_drops_everything_of_an_ontology(store):
     store.delete(gone.id)
     explorer.forget(gone.id)
     assert not explorer.holds(gone.id) and explorer.holds(keep.id)
-    assert not any(key.startswith(gone.id) for key in store._cache._entries)
+    assert not any(key.startswith(gone.id) for key in store._cache.keys())
 
 
 def test_a_worker_drops_what_another_worker_deleted(tmp_path):

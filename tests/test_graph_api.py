@@ -280,7 +280,7 @@ def test_after_delete_no_cache_holds_anything_of_the_upload(big_client):
     for oid in (small, big):
         assert client.delete(f"/api/ontologies/{oid}").status_code == 204
         assert not explorer.holds(oid)
-        assert not any(key.startswith(oid) for key in store._cache._entries)
+        assert not any(key.startswith(oid) for key in store._cache.keys())
 
 
 def test_the_openapi_document_shows_focus_depth_limit_and_the_partial_form(openapi):

@@ -106,6 +106,11 @@ class Cache(Generic[K, V]):
             self._entries.clear()
             self._weight = 0
 
+    def keys(self) -> list[K]:
+        """The keys kept now, least recently used first: a snapshot, safe to use while others write."""
+        with self._lock:
+            return list(self._entries)
+
     @property
     def weight(self) -> int:
         """The total weight of the entries (0 without weigh)."""

@@ -122,9 +122,7 @@ class Explorer:
     def sweep(self) -> None:
         """Drop what is kept of ontologies deleted or replaced since, by this worker or another."""
         self._swept = time.monotonic()
-        with self._cache._lock:
-            kept = list(self._cache._entries)
-        stale = [key for key in kept if not self._current(key)]
+        stale = [key for key in self._cache.keys() if not self._current(key)]
         if stale:
             self._cache.discard(lambda key: key in stale)
             self._json.discard(lambda key: key[0] in stale)
@@ -145,9 +143,8 @@ class Explorer:
 
     def holds(self, ontology_id: str) -> bool:
         """Whether anything of the ontology is kept."""
-        with self._cache._lock, self._json._lock:
-            return any(k[0] == ontology_id for k in self._cache._entries) or any(
-                k[0][0] == ontology_id for k in self._json._entries)
+        return any(k[0] == ontology_id for k in self._cache.keys()) or any(
+            k[0][0] == ontology_id for k in self._json.keys())
 
     def _explore(self, ontology_id: str, key: tuple, record) -> Explored:
         groups = "mixing" if ontology_id == "mixing" else None
