@@ -605,3 +605,50 @@ def test_saturating_sparql_refuses_the_excess_while_cheap_requests_answer(tmp_pa
         finally:
             _drain(runner, clients)
     assert sorted(status for status, _, _ in answers) == [422] * 4  # stopped with their workers, none a 5xx
+
+
+# ---- parse errors in words
+
+
+def _grammar_dump(message: str) -> bool:
+    """Whether a message shows pyoxigraph's grammar: character ranges such as '\\u{00C0}'..='\\u{00D6}'."""
+    return "..=" in message or "\\u{" in message or "[_]" in message
+
+
+def test_a_parse_error_is_a_short_sentence_with_what_was_expected(runner, nt_path):
+    # an unclosed group: pyoxigraph's own message lists about 20 Unicode ranges of name characters
+    with pytest.raises(QueryError) as info:
+        runner.run(nt_path, "ASK { ?s ?p ?o")
+    message, fields = info.value.message, info.value.fields
+    assert not _grammar_dump(message), message
+    assert len(message) < 200 and "\n" not in message, message
+    assert message.startswith("The query does not parse at line 1, column 15"), message
+    assert '"}"' in message and '"}"' in fields["expected"]
+    assert "a letter" in fields["expected"]  # the ranges of name characters, in words
+    assert (fields["line"], fields["column"]) == (1, 15)
+
+
+def test_an_undeclared_prefix_is_named(runner, nt_path):
+    with pytest.raises(QueryError) as info:
+        runner.run(nt_path, "SELECT ?l WHERE { mix:Whisk rdfs:label ?l }")
+    assert 'the prefix "mix:" is not declared' in info.value.message
+    assert not _grammar_dump(info.value.message), info.value.message
+
+
+def test_a_parse_error_says_what_stands_where_it_stopped(runner, nt_path):
+    with pytest.raises(QueryError) as info:
+        runner.run(nt_path, "SELECT ?s\nWHERE {\n  ?s ?p ?o .\n  BIND(1 AS ) .\n}")
+    assert info.value.fields["found"] == ")"
+    assert 'line 4, column 13, at ")"' in info.value.message
+    assert {'"?"', '"$"'} <= set(info.value.fields["expected"])  # a variable
+
+
+def test_endpoint_parse_error_json_carries_the_short_message_and_its_fields(sparql_client, validate):
+    response = _post(sparql_client, {"query": "SELECT ?s\nWHERE { ?s ?p ?o"})
+    assert response.status_code == 400
+    validate(response.get_json(), "Error")
+    error = response.get_json()["error"]
+    assert error["code"] == "invalid_query"
+    assert not _grammar_dump(error["message"]) and len(error["message"]) < 200, error["message"]
+    assert error["line"] == 2 and error["column"] == 17
+    assert '"}"' in error["expected"] and all(not _grammar_dump(e) for e in error["expected"])

@@ -386,6 +386,8 @@ class ErrorDetail(_Answer):
     status: Literal["queued", "running", "done", "failed"] | None = None
     phase: str | None = Field(None, description="The phase of a simulation that failed.")
     phases: list[dict[str, Any]] | None = None
+    expected: list[str] | None = Field(None, description="What the SPARQL parser expected, in words (invalid_query).")
+    found: str | None = Field(None, description="The text where the SPARQL parser stopped (invalid_query).")
 
 
 class ErrorBody(_Answer):

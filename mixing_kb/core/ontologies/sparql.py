@@ -76,6 +76,13 @@ _TOKEN = re.compile(
 _WORD = re.compile(r"[^.\-\u00B7]+")
 _SERVICE = re.compile("service", re.IGNORECASE)
 _SYNTAX = re.compile(r"error at (\d+):(\d+): (.*)", re.DOTALL)
+# For parse errors in words: the text where the parser stopped, an undeclared prefix just before it,
+# the items of pyoxigraph's "expected one of ..." list, and how many of them a message names.
+_FOUND = re.compile(r"[\w?$:#<>\"'.-]{1,30}|\S")
+_PNAME_BEFORE = re.compile(r"([^\W\d][\w.\-]*|):[\w.\-%:]*$")
+_ITEM = re.compile(r'"(?:[^"\\]|\\.)*"|\[[^\]]*\]|[^,]+')
+_PHRASES = {"IRI parsing failed": "a valid IRI", "Prefix not found": "a declared prefix"}
+_SHOWN = 8
 
 
 # ---- checks in the parent: cheap, lexical, never run pyoxigraph
@@ -221,7 +228,7 @@ def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
         try:
             ox.Store().query(defused)
         except SyntaxError as exc:
-            raise _query_error(exc) from exc
+            raise _query_error(exc, query) from exc
         except (RuntimeError, OSError, ValueError):
             pass  # it parsed, which is all this asks
     try:
@@ -241,7 +248,7 @@ def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
         bindings = list(islice(rows, max_rows))
         truncated = next(rows, None) is not None
     except SyntaxError as exc:
-        raise _query_error(exc) from exc
+        raise _query_error(exc, query) from exc
     except (RuntimeError, OSError, ValueError) as exc:
         raise QueryError(f"The query could not be evaluated: {exc}.") from exc
     answer: dict[str, Any] = {"head": {"vars": names}, "results": {"bindings": bindings}}
@@ -250,14 +257,60 @@ def _answer(store: ox.Store, query: str, max_rows: int) -> dict[str, Any]:
     return answer
 
 
-def _query_error(exc: SyntaxError) -> QueryError:
+def _query_error(exc: SyntaxError, query: str) -> QueryError:
+    """A parse error in words: where, what stands there, and what the parser expected (no grammar dump)."""
     found = _SYNTAX.match(str(exc))
     if not found:
-        return QueryError(f"The query does not parse: {exc}.")
+        return QueryError(f"The query does not parse: {str(exc).splitlines()[0][:200]}.")
     line, column, detail = int(found[1]), int(found[2]), found[3]
-    return QueryError(
-        f"The query does not parse at line {line}, column {column}: {detail}.", line=line, column=column
-    )
+    expected = _expected(detail)
+    lines = query.splitlines()
+    text = lines[line - 1] if 0 < line <= len(lines) else ""
+    token = _FOUND.match(text[column - 1:]) if column >= 1 else None
+    if token:
+        at = f'at "{token.group()}"'
+    else:
+        at = "at the end of the line" if line < len(lines) else "at the end of the query"
+    where = f"The query does not parse at line {line}, column {column}"
+    prefix = _PNAME_BEFORE.search(text[: max(column - 1, 0)]) if "Prefix not found" in detail else None
+    if prefix:
+        message = f'{where}: the prefix "{prefix[1]}:" is not declared; add a PREFIX line for it.'
+        expected = ["a declared prefix"]
+    elif expected:
+        message = f"{where}, {at}: expected {_or(expected)}."
+    else:
+        message = f"{where}, {at}: this is not allowed here."
+    fields = {"line": line, "column": column, "expected": expected}
+    if token:
+        fields["found"] = token.group()
+    return QueryError(message, **fields)
+
+
+def _expected(detail: str) -> list[str]:
+    """What pyoxigraph expected, in words: its keywords and punctuation; a letter or a digit for its character ranges."""
+    detail = detail.strip().removeprefix("expected ").removeprefix("one of ")
+    out: list[str] = []
+    for match in _ITEM.finditer(detail):
+        item = match.group().strip()
+        if not item:
+            continue
+        if item.startswith("["):
+            # a character class: name the ranges people know; "[_]" (any character) and lone characters say nothing
+            word = "a letter" if "'A' ..= 'Z'" in item else "a digit" if re.search(r"'0' ?\.\.= ?'9'", item) else None
+        else:
+            word = _PHRASES.get(item, item)
+        if word and word not in out:
+            out.append(word)
+    return out
+
+
+def _or(words: list[str]) -> str:
+    """ "A", "one of A, B or C", or the first few and how many there are in all."""
+    if len(words) == 1:
+        return words[0]
+    if len(words) > _SHOWN + 2:  # hiding one or two would save nothing
+        return f"one of {', '.join(words[:_SHOWN])}, … ({len(words)} in all)"
+    return f"one of {', '.join(words[:-1])} or {words[-1]}"
 
 
 def _term(term) -> dict[str, Any]:

@@ -1,14 +1,16 @@
 // The page: ontology switcher and upload, graph, search, details, query builder, inference.
-import { api, enc, upload } from './api.js';
-import { clearError, progress, showError } from './dom.js';
+import { api, enc } from './api.js';
+import { clearError, showError } from './dom.js';
 import { GraphView } from './graph.js';
 import { SearchBox } from './search.js';
 import { renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
 import { SimulationPanel } from './simulation.js';
+import { OntologySwitcher } from './switcher.js';
+import { Tabs } from './tabs.js';
 
-const state = { ontology: 'mixing', views: ['classes'], ontologies: [] };
+const state = { ontology: 'mixing', views: ['classes'] };
 const $ = (id) => document.getElementById(id);
 
 const graph = new GraphView($('graph'), {
@@ -21,11 +23,8 @@ const graph = new GraphView($('graph'), {
 });
 window.graphView = graph; // for the browser tests and the big-graph benchmark
 
-function selectTab(name) {
-  for (const tab of document.querySelectorAll('[role=tab]')) tab.setAttribute('aria-selected', tab.dataset.tab === name ? 'true' : 'false');
-  for (const body of document.querySelectorAll('[data-tab-body]')) body.hidden = body.dataset.tabBody !== name;
-}
-for (const tab of document.querySelectorAll('[role=tab]')) tab.addEventListener('click', () => selectTab(tab.dataset.tab));
+const tabs = new Tabs(document.querySelector('.tabs[role=tablist]'));
+const selectTab = (name) => tabs.select(name);
 
 async function loadGraph(id) {
   graph.setState('loading');
@@ -44,48 +43,13 @@ async function loadGraph(id) {
   }
 }
 
-async function refreshList(selected) {
-  try {
-    const data = await api.get('/api/ontologies');
-    state.ontologies = data.ontologies || data;
-  } catch (err) {
-    showError('The list of ontologies could not be loaded.', err);
-    return;
-  }
-  const select = $('ontology-select');
-  select.replaceChildren(...state.ontologies.map((o) => {
-    const opt = document.createElement('option');
-    opt.value = o.id;
-    opt.textContent = `${o.name || o.id} (${o.stats ? o.stats.classes : '?'} classes)`;
-    return opt;
-  }));
-  select.value = selected || state.ontology;
-}
-
-$('ontology-select').addEventListener('change', (e) => loadGraph(e.target.value));
-
-$('upload').addEventListener('change', async (e) => {
-  const file = e.target.files[0];
-  if (!file) return;
-  clearError();
-  progress(0, `Uploading ${file.name}…`);
-  try {
-    const record = await upload(file, (f) => progress(f * 0.5, f < 1 ? `Uploading ${file.name}… ${Math.round(f * 100)}%` : `Reading ${file.name}…`));
-    progress(0.75, `Drawing ${record.name} (${record.stats.classes} classes)…`);
-    await refreshList(record.id);
-    await loadGraph(record.id);
-    progress(null);
-  } catch (err) {
-    progress(null);
-    const title = err.code === 'unsupported_format' ? 'Unsupported file type.'
-      : err.code === 'parse_error' ? 'The ontology could not be parsed.'
-        : err.code === 'unsafe_input' ? 'The file was refused.'
-          : err.code === 'too_large' || err.status === 413 ? 'The file is too large.'
-            : 'The ontology could not be loaded.';
-    showError(title, err);
-  } finally {
-    e.target.value = '';
-  }
+const switcher = new OntologySwitcher({
+  select: $('ontology-select'),
+  uploadButton: $('upload-button'),
+  input: $('upload'),
+  deleteButton: $('ontology-delete'),
+  onSwitch: (id) => loadGraph(id),
+  current: () => state.ontology,
 });
 
 $('views-toggle').addEventListener('click', () => {
@@ -118,7 +82,7 @@ new InferencePanel({
 window.addEventListener('error', (e) => showError('Something went wrong on this page.', e.error || e.message));
 window.addEventListener('unhandledrejection', (e) => showError('Something went wrong on this page.', e.reason));
 
-const listed = refreshList('mixing');
+const listed = switcher.refresh('mixing');
 if (typeof vis === 'undefined') {
   graph.setState('error'); // the server's notice in the error box says to run npm ci; keep its words
   if ($('error').hidden) showError('The graph library did not load.', 'Reload the page; if this stays, run npm ci in the project folder.');

@@ -46,6 +46,7 @@ export class QueryBuilderPanel {
   }
 
   reset() {
+    this.filter.value = '';
     this.triples = [];
     this.chosen.replaceChildren();
     this.tabs.replaceChildren();
@@ -158,7 +159,7 @@ export class QueryBuilderPanel {
       const data = await api.post(`/api/ontologies/${enc(this.ontology())}/sparql`, { query: text });
       result.replaceChildren(renderResults(data));
     } catch (err) {
-      result.replaceChildren(h('div', { class: 'refusal' }, err.message));
+      result.replaceChildren(h('div', { class: 'refusal', 'data-testid': 'qb-error' }, err.message));
     }
   }
 }
