@@ -351,10 +351,12 @@ def test_the_query_builder_chains_triples_and_runs_their_ask_query(page):
 
 def infer(page, task: str, ingredients: list[str], tool: str = "", container: str = "") -> None:
     page.get_by_test_id("tab-infer").click()
-    page.get_by_test_id("infer-task").select_option(task)
-    page.get_by_test_id("infer-ingredients").select_option(ingredients)
-    page.get_by_test_id("infer-tool").select_option(tool)
-    page.get_by_test_id("infer-container").select_option(container)
+    page.get_by_test_id("infer-task").fill(task)
+    for name in ingredients:
+        page.get_by_test_id("infer-ingredient").fill(name)
+        page.get_by_test_id("infer-ingredient").press("Enter")
+    page.get_by_test_id("infer-tool").fill(tool)
+    page.get_by_test_id("infer-container").fill(container)
     page.get_by_test_id("infer-submit").click()
 
 

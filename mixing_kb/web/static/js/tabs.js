@@ -6,6 +6,7 @@ export class Tabs {
     this.onSelect = onSelect || (() => {});
     this.tabs = [...tablist.querySelectorAll('[role=tab]')];
     for (const tab of this.tabs) {
+      tab.tabIndex = tab.getAttribute('aria-selected') === 'true' ? 0 : -1;
       tab.addEventListener('click', () => this.select(tab.dataset.tab));
       tab.addEventListener('keydown', (e) => this.key(e, tab));
     }
