@@ -50,7 +50,7 @@ def test_a_sparql_parse_error_is_a_short_sentence(page):
     expect(sparql).to_be_visible()
     sparql.fill("ASK {\n  ?s ?p ?o")  # the group is never closed
     page.get_by_test_id("qb-run").click()
-    error = page.get_by_test_id("qb-error")
+    error = page.get_by_test_id("qb-result").locator(".refusal")
     expect(error).to_contain_text("line 2, column")
     text = error.inner_text()
     assert len(text) < 200, text

@@ -26,7 +26,8 @@ def open_graph(page):
 def upload(page, name: str, data: bytes) -> dict:
     """Choose a file in the page's file input; the API's answer to the upload."""
     with page.expect_response(lambda r: r.url.endswith("/api/ontologies") and r.request.method == "POST") as answer:
-        page.get_by_test_id("upload").set_input_files({"name": name, "mimeType": "application/octet-stream", "buffer": data})
+        page.get_by_test_id("upload").set_input_files(
+            {"name": name, "mimeType": "application/octet-stream", "buffer": data})
     return answer.value.json()
 
 

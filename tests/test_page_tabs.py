@@ -16,7 +16,8 @@ def open_graph(page):
 
 
 def focused_tab(page) -> str:
-    return page.evaluate("() => document.activeElement.getAttribute('role') === 'tab' ? document.activeElement.textContent : ''")
+    return page.evaluate("""() => { const e = document.activeElement;
+                                    return e.getAttribute('role') === 'tab' ? e.textContent : ''; }""")
 
 
 def test_the_tabs_follow_the_aria_tabs_pattern(page):
@@ -71,7 +72,8 @@ def test_at_600_px_every_tab_is_inside_the_viewport(page):
         assert box["x"] + box["width"] <= 600 and box["y"] + box["height"] <= 900, (NAMES[i], box)
         # nothing clips or covers it: the tab itself is what its centre shows
         hit = page.evaluate("""([x, y]) => { const e = document.elementFromPoint(x, y);
-                                             return e && e.closest('[role=tab]') ? e.closest('[role=tab]').textContent : null; }""",
+                                             const t = e && e.closest('[role=tab]');
+                                             return t ? t.textContent : null; }""",
                             [box["x"] + box["width"] / 2, box["y"] + box["height"] / 2])
         assert hit == NAMES[i]
         assert page.evaluate("t => t.scrollWidth <= t.clientWidth", tab.element_handle()), f"{NAMES[i]}'s text is cut"

@@ -287,7 +287,7 @@ def _query_error(exc: SyntaxError, query: str) -> QueryError:
 
 
 def _expected(detail: str) -> list[str]:
-    """What pyoxigraph expected, in words: its keywords and punctuation; a letter or a digit for its character ranges."""
+    """What pyoxigraph expected, in words: keywords and punctuation as given, "a letter" or "a digit" for ranges."""
     detail = detail.strip().removeprefix("expected ").removeprefix("one of ")
     out: list[str] = []
     for match in _ITEM.finditer(detail):
