@@ -156,7 +156,7 @@ export class InferencePanel {
 
   renderError(err) {
     const title = { no_rule: 'No rule applies. ', unknown_name: 'Unknown name. ', reasoner_failed: 'HermiT did not confirm it. ' }[err.code] || 'Cannot infer. ';
-    const box = h('div', { class: 'refusal', 'data-testid': 'infer-error' }, h('strong', {}, title), err.message);
+    const box = h('div', { class: 'refusal', role: 'alert', 'data-testid': 'infer-error' }, h('strong', {}, title), err.message);
     if (err.code === 'no_rule' && err.details.supported) {
       box.append(h('div', {}, 'Supported for this task: ', err.details.supported.map((s) => s.map((t) => TYPE_LABEL[t] || t).join(' + ')).join('; '), '.'));
     }
