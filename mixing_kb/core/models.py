@@ -597,6 +597,52 @@ class SearchResults(_Answer):
     hits: list[SearchHit]
 
 
+MAX_TREE_LIMIT = 1000
+
+
+class TreeQuery(BaseModel):
+    """The query string of the class tree."""
+
+    parent: str | None = Field(None, min_length=1, max_length=2000,
+                               description="A class IRI: its direct subclasses; without it, the top classes.")
+    offset: int = Field(0, ge=0, le=1_000_000_000, description="How many items of the list to skip.")
+    limit: int = Field(200, ge=1, le=MAX_TREE_LIMIT, description="At most this many items.")
+
+
+class TreePathsQuery(BaseModel):
+    """The query string of the paths to a class."""
+
+    iri: str = Field(min_length=1, max_length=2000, description="A class IRI.")
+
+
+class TreeItem(_Answer):
+    """A class in the tree, with how many classes hang below it and above it."""
+
+    id: str
+    iri: str
+    label: str
+    children: int = Field(ge=0, description="Direct named subclasses.")
+    descendants: int = Field(ge=0, description="Distinct named classes below it, at any depth.")
+    parents: int = Field(ge=0, description="Direct named superclasses.")
+
+
+class Tree(_Answer):
+    """One page of the top classes or of a class's direct subclasses, sorted by label."""
+
+    parent: str | None = Field(description="The class whose subclasses these are; null for the top classes.")
+    offset: int = Field(ge=0)
+    total: int = Field(ge=0, description="How many items the whole list has.")
+    items: list[TreeItem]
+
+
+class TreePaths(_Answer):
+    """The paths from a top class down to a class, shortest first."""
+
+    iri: str
+    paths: list[list[Brief]] = Field(max_length=10, description="Each from a top class down to the class itself.")
+    truncated: bool = Field(description="True when the class has more paths than those given.")
+
+
 class Pick(_Answer):
     """A node the query builder offers."""
 

@@ -7,7 +7,16 @@ from werkzeug.exceptions import RequestEntityTooLarge
 
 from ..core.cache import release_memory
 from ..core.errors import NotOwnerError, OntologyNotFoundError, RequestError, UploadTooLargeError
-from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
+from ..core.models import (
+    GraphQuery,
+    ObjectsQuery,
+    PredicatesQuery,
+    QueryRequest,
+    SearchQuery,
+    SubjectsQuery,
+    TreePathsQuery,
+    TreeQuery,
+)
 from ..core.ontologies.store import BUNDLED_ID
 from .inputs import body, query, size
 from .security import form_upload
@@ -151,3 +160,14 @@ def query_objects(ontology_id: str):
 def query_views(ontology_id: str):
     triples = [t.model_dump() for t in body(QueryRequest).triples]
     return jsonify({"views": _explored(ontology_id).builder.views(triples)})
+
+
+@bp.get("/<ontology_id>/tree")
+def ontology_tree(ontology_id: str):
+    asked = query(TreeQuery)
+    return jsonify(_explored(ontology_id).hierarchy.children(asked.parent, offset=asked.offset, limit=asked.limit))
+
+
+@bp.get("/<ontology_id>/tree/paths")
+def ontology_tree_paths(ontology_id: str):
+    return jsonify(_explored(ontology_id).hierarchy.paths(query(TreePathsQuery).iri))

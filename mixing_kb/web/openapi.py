@@ -29,6 +29,7 @@ COMPONENTS: dict[str, type[BaseModel]] = {
     "Subjects": m.Subjects, "Predicates": m.Predicates, "Objects": m.Objects, "QueryRequest": m.QueryRequest,
     "QueryViews": m.QueryViews, "SimulationRequest": m.SimulationRequest, "SimulationCreated": m.SimulationCreated,
     "Simulation": m.Simulation, "SimulationResult": m.SimulationResult,
+    "Tree": m.Tree, "TreePaths": m.TreePaths,
 }
 _NAMES = {model: name for name, model in COMPONENTS.items()}
 
@@ -114,6 +115,18 @@ OPERATIONS = (
     Operation("/api/ontologies/{id}/search", "get", "search",
               "Named classes matching q, best first (exact, prefix, word, then fuzzy), each with its parents and "
               "children.", (200, "The hits.", m.SearchResults), query=m.SearchQuery, parameters=(ONTOLOGY_ID,),
+              errors=(400, 404, 503)),
+    Operation("/api/ontologies/{id}/tree", "get", "tree",
+              "One page of the class hierarchy: the top classes, or a class's direct subclasses, by label, each "
+              "with its numbers of children, distinct descendants and parents.",
+              (200, "The page.", m.Tree), query=m.TreeQuery, parameters=(ONTOLOGY_ID,), errors=(400, 404, 503),
+              description="The top classes are the named classes without a named superclass (the direct "
+                          "subclasses of owl:Thing, which `parent` may name too), and the classes of a subClassOf "
+                          "cycle that no other class is above. A class with several parents is listed under each. "
+                          "An unknown `parent` is 400 with field parent. Works for ontologies of any size."),
+    Operation("/api/ontologies/{id}/tree/paths", "get", "treePaths",
+              "The paths from a top class down to a class (at most 10, shortest first), for breadcrumbs.",
+              (200, "The paths.", m.TreePaths), query=m.TreePathsQuery, parameters=(ONTOLOGY_ID,),
               errors=(400, 404, 503)),
     Operation("/api/ontologies/{id}/query/subjects", "get", "querySubjects",
               "Classes that have at least one outgoing edge, optionally filtered by a label prefix or word.",

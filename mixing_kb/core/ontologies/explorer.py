@@ -6,6 +6,7 @@ answers are parts built on demand from a compact index of its triples (see neigh
 
 from __future__ import annotations
 
+import threading
 import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
@@ -17,6 +18,7 @@ from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
 from .graph import OntologyGraph, build_graph
+from .hierarchy import Hierarchy
 from .layout import radial_layout
 from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
 from .query_builder import QueryBuilder
@@ -47,6 +49,8 @@ class Explored:
     key: tuple = ()
     json: Cache | None = None  # the serialised whole graphs, shared by the explorer's ontologies
     _positions: dict[str, tuple[float, float]] | None = field(default=None, repr=False)
+    _hierarchy: Hierarchy | None = field(default=None, repr=False)
+    _hierarchy_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @property
     def partial(self) -> bool:
@@ -75,6 +79,18 @@ class Explored:
                 node["x"], node["y"] = xy
         data["partial"] = False
         return orjson.dumps(data)
+
+    @property
+    def hierarchy(self) -> Hierarchy:
+        """The class hierarchy for the tree, built on first use from the index, labelled as the graph is."""
+        with self._hierarchy_lock:
+            if self._hierarchy is None:
+                if self.hood is None:
+                    raise ValueError("This ontology was explored without its index.")
+                graph = self.hood.whole
+                labels = {i: n.label for i, n in graph.nodes.items()} if graph is not None else None
+                self._hierarchy = Hierarchy(self.hood.index, labels)
+            return self._hierarchy
 
     def positions(self) -> dict[str, tuple[float, float]]:
         if self._positions is None:
