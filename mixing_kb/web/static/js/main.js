@@ -1,25 +1,116 @@
 // The page: ontology switcher and upload, graph, search, details, query builder, inference.
 import { api, enc, upload } from './api.js';
-import { clearError, progress, showError } from './dom.js';
+import { clearError, h, progress, showError } from './dom.js';
 import { GraphView } from './graph.js';
 import { SearchBox } from './search.js';
 import { renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
 import { SimulationPanel } from './simulation.js';
+import { Breadcrumbs, ClassTree } from './tree.js';
 
-const state = { ontology: 'mixing', views: ['classes'], ontologies: [] };
+const state = { ontology: 'mixing', views: ['classes'], ontologies: [], focus: null };
 const $ = (id) => document.getElementById(id);
 
 const graph = new GraphView($('graph'), {
   legend: $('legend'),
   status: $('graph-status'),
-  onSelect: (id) => {
-    renderDetails(document.querySelector('[data-tab-body=details]'), graph, id, (nid) => graph.focus(nid));
-    selectTab('details');
-  },
+  onSelect: (id) => focusClass(id, { from: 'graph' }),
 });
 window.graphView = graph; // for the browser tests and the big-graph benchmark
+
+// ---- focus: one class at a time, shown by the tree, the graph, the details, the breadcrumbs and the URL
+
+const detailsPanel = () => document.querySelector('[data-tab-body=details]');
+const tree = new ClassTree($('class-tree'), { onSelect: (iri) => focusClass(iri, { from: 'tree' }) });
+const crumbs = new Breadcrumbs($('breadcrumbs'), {
+  onFocus: (iri) => focusClass(iri, { from: 'breadcrumbs' }),
+  href: (iri) => pageUrl(state.ontology, iri),
+});
+let focusing = false;
+
+function pageUrl(ontology, focus) {
+  const params = new URLSearchParams();
+  params.set('ontology', ontology);
+  if (focus) params.set('focus', focus);
+  return `${location.pathname}?${params}`;
+}
+
+function remember(push) {
+  const url = pageUrl(state.ontology, state.focus);
+  const entry = { ontology: state.ontology, focus: state.focus };
+  if (push && `${location.pathname}${location.search}` !== url) history.pushState(entry, '', url);
+  else history.replaceState(entry, '', url);
+}
+
+function showDetails(id) {
+  renderDetails(detailsPanel(), graph, id, (nid) => focusClass(nid, { from: 'details' }));
+  selectTab('details');
+}
+
+// from: where the focus came from (graph, tree, search, breadcrumbs, details, url); push: a new history entry
+function focusClass(id, { from = 'app', push = true } = {}) {
+  if (focusing || !id) return; // the graph reports the focus it was given: that is no new focus
+  focusing = true;
+  try {
+    state.focus = id;
+    if (from !== 'graph') graph.focus(id);
+    showDetails(id);
+    if (isClass(id)) {
+      if (from !== 'tree') tree.reveal(id);
+      crumbs.show(state.ontology, id);
+    } else {
+      tree.clear();
+      crumbs.clear();
+    }
+    remember(push);
+  } finally {
+    focusing = false;
+  }
+}
+
+// expression and value nodes, individuals and properties have no place in the class tree
+function isClass(id) {
+  if (/^[xve]:/.test(id)) return false;
+  const node = graph.nodes && graph.nodes.get(id);
+  return !node || node.kind === 'class';
+}
+
+function clearFocus() {
+  state.focus = null;
+  tree.clear();
+  crumbs.clear();
+  detailsPanel().replaceChildren(h('p', { class: 'hint' }, 'Click a node or a class in the tree to see its details.'));
+}
+
+window.addEventListener('popstate', async (e) => {
+  const wanted = e.state || fromUrl();
+  if (wanted.ontology && wanted.ontology !== state.ontology) {
+    $('ontology-select').value = wanted.ontology;
+    await loadGraph(wanted.ontology, { push: false });
+  }
+  if (wanted.focus) {
+    await graphReady();
+    focusClass(wanted.focus, { from: 'url', push: false });
+  } else {
+    clearFocus();
+  }
+});
+
+function fromUrl() {
+  const params = new URLSearchParams(location.search);
+  return { ontology: params.get('ontology'), focus: params.get('focus') };
+}
+
+// the graph's data-state turns ready once drawn
+function graphReady() {
+  const el = $('graph');
+  if (el.dataset.state !== 'loading') return Promise.resolve();
+  return new Promise((resolve) => {
+    const watch = new MutationObserver(() => { if (el.dataset.state !== 'loading') { watch.disconnect(); resolve(); } });
+    watch.observe(el, { attributes: true, attributeFilter: ['data-state'] });
+  });
+}
 
 function selectTab(name) {
   for (const tab of document.querySelectorAll('[role=tab]')) tab.setAttribute('aria-selected', tab.dataset.tab === name ? 'true' : 'false');
@@ -27,9 +118,15 @@ function selectTab(name) {
 }
 for (const tab of document.querySelectorAll('[role=tab]')) tab.addEventListener('click', () => selectTab(tab.dataset.tab));
 
-async function loadGraph(id) {
+async function loadGraph(id, { push = true } = {}) {
   graph.setState('loading');
   clearError();
+  if (id !== state.ontology || !tree.root) {
+    state.ontology = id;
+    clearFocus();
+    tree.load(id);
+    remember(push);
+  }
   const t0 = performance.now();
   try {
     const views = state.views.filter((v) => v !== 'classes');
@@ -63,6 +160,13 @@ async function refreshList(selected) {
 }
 
 $('ontology-select').addEventListener('change', (e) => loadGraph(e.target.value));
+$('tree-toggle').addEventListener('click', () => {
+  const panel = $('tree-panel');
+  const open = panel.dataset.collapsed === 'true';
+  panel.dataset.collapsed = open ? 'false' : 'true';
+  $('tree-toggle').setAttribute('aria-expanded', open ? 'true' : 'false');
+  $('tree-toggle').textContent = open ? 'Hide' : 'Classes';
+});
 
 $('upload').addEventListener('change', async (e) => {
   const file = e.target.files[0];
@@ -103,7 +207,7 @@ new SearchBox({
   button: $('search-button'),
   list: $('search-suggestions'),
   ontology: () => state.ontology,
-  onFocus: (hit) => { if (!graph.focus(hit.id)) showError('That class is not in the drawn graph.', ''); },
+  onFocus: (hit) => focusClass(hit.id, { from: 'search' }),
 });
 
 const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });
@@ -123,5 +227,22 @@ if (typeof vis === 'undefined') {
   graph.setState('error'); // the server's notice in the error box says to run npm ci; keep its words
   if ($('error').hidden) showError('The graph library did not load.', 'Reload the page; if this stays, run npm ci in the project folder.');
 } else {
-  listed.then(() => loadGraph('mixing'));
+  // a link names the ontology and the focused class: open them
+  const asked = fromUrl();
+  listed.then(async () => {
+    const known = state.ontologies.some((o) => o.id === asked.ontology);
+    let id = 'mixing';
+    if (asked.ontology && !known) {
+      try { await api.get(`/api/ontologies/${enc(asked.ontology)}`); id = asked.ontology; } catch (err) {
+        showError('The ontology of this link is not on the server.', err);
+      }
+    } else if (known) id = asked.ontology;
+    if (id !== 'mixing') await refreshList(id);
+    state.ontology = null; // nothing is shown yet
+    await loadGraph(id, { push: false });
+    if (asked.focus && id === asked.ontology) {
+      await graphReady();
+      focusClass(asked.focus, { from: 'url', push: false });
+    }
+  });
 }
