@@ -102,10 +102,17 @@ export class ClassTree {
     if (!node.kids) {
       node.loading = true;
       this.rebuild();
-      await this.page(node, 0, PAGE);
+      node.ready = this.page(node, 0, PAGE);
+      await node.ready;
       node.loading = false;
     }
     this.rebuild();
+  }
+
+  firstChild(row) {
+    const at = this.positions.get(row.key);
+    const next = this.flat[at + 1];
+    if (next && next.parent === row) this.move(next.key);
   }
 
   collapse(node) {
@@ -227,9 +234,10 @@ export class ClassTree {
     if (item.children) attrs['aria-expanded'] = row.expanded ? 'true' : 'false';
     const others = item.parents - 1;
     return h('div', attrs,
-      h('span', { class: 'tree-toggle', 'aria-hidden': 'true' }, item.children ? (row.expanded ? '▾' : '▸') : ''),
+      h('span', { class: 'tree-toggle', 'aria-hidden': 'true' }),
       h('span', { class: 'tree-label', title: item.iri }, item.label),
-      others > 0 ? h('span', { class: 'tree-multi', 'data-testid': 'tree-multi', title: `also under ${others} other ${others === 1 ? 'class' : 'classes'}` }, '⑂') : null,
+      others > 0 ? h('span', { class: 'tree-multi', 'data-testid': 'tree-multi', 'aria-hidden': 'true',
+        title: row.others ? `also under ${row.others.join(', ')}` : `also under ${others} other ${others === 1 ? 'class' : 'classes'}` }) : null,
       item.descendants ? h('span', { class: 'tree-count', title: `${item.descendants} subclasses in all` }, String(item.descendants)) : null,
       row.loading ? h('span', { class: 'tree-busy' }, '…') : null);
   }
@@ -248,18 +256,20 @@ export class ClassTree {
   // The other parents' names, in the marker's title, once the pointer is on it.
   async hint(e) {
     const marker = e.target.closest && e.target.closest('.tree-multi');
-    if (!marker || marker.dataset.named) return;
-    marker.dataset.named = 'pending';
-    const rowEl = marker.closest('[data-key]');
-    const row = this.flat[this.positions.get(rowEl.dataset.key)];
+    const rowEl = marker && marker.closest('[data-key]');
+    const row = rowEl && this.flat[this.positions.get(rowEl.dataset.key)];
+    if (!row || row.others || row.naming) return;
+    row.naming = true;
     try {
       const data = await api.get(`/api/ontologies/${enc(this.ontology)}/tree/paths?iri=${enc(row.iri)}`);
       const names = [...new Set(data.paths.filter((p) => p.length > 1).map((p) => p[p.length - 2])
         .filter((p) => p.id !== (row.parent && row.parent.iri)).map((p) => p.label))];
-      if (names.length) marker.title = `also under ${names.join(', ')}`;
-      marker.dataset.named = 'done';
+      if (names.length) row.others = names;
+      this.render();
     } catch (err) {
-      delete marker.dataset.named;
+      // the count stays in the title
+    } finally {
+      row.naming = false;
     }
   }
 
@@ -306,7 +316,8 @@ export class ClassTree {
       ArrowRight: () => {
         if (row.placeholder || !row.item.children) return;
         if (!row.expanded) this.expand(row).then(() => this.move(row.key));
-        else if (this.flat[at + 1] && this.flat[at + 1].parent === row) this.move(this.flat[at + 1].key);
+        else if (row.loading) row.ready.then(() => this.firstChild(row)); // a key pressed while they load
+        else this.firstChild(row);
       },
       ArrowLeft: () => {
         if (!row.placeholder && row.expanded) { this.collapse(row); this.move(row.key); } else if (row.parent && row.parent.key) this.move(row.parent.key);
