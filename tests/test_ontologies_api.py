@@ -225,3 +225,82 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
     assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
     assert {"403", "404", "409", "507"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
     assert {"403", "507"} <= set(post["responses"])
+
+
+# ---- the class tree
+
+SHELF = b"""@prefix : <http://example.org/shelf#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+:Utensil a owl:Class ; rdfs:label "utensil" .
+:Ladle rdfs:subClassOf :Utensil ; rdfs:label "ladle" .
+:SoupLadle rdfs:subClassOf :Ladle ; rdfs:label "soup ladle" .
+:Spatula rdfs:subClassOf :Utensil, :Tool ; rdfs:label "spatula" .
+:Tool a owl:Class ; rdfs:label "Tool" .
+:Soup a owl:Class ; rdfs:label "soup" .
+"""
+SH = "http://example.org/shelf#"
+MIXING = "http://www.ease-crc.org/ont/mixing#"
+
+
+def test_the_tree_lists_top_classes_then_children_with_counts(client, validate):
+    oid = upload(client, SHELF, "shelf.ttl").get_json()["id"]
+    top = client.get(f"/api/ontologies/{oid}/tree")
+    assert top.status_code == 200
+    body = top.get_json()
+    validate(body, "Tree")
+    assert body["parent"] is None and body["offset"] == 0 and body["total"] == 3
+    assert [(i["label"], i["children"], i["descendants"], i["parents"]) for i in body["items"]] == [
+        ("soup", 0, 0, 0), ("Tool", 1, 1, 0), ("utensil", 2, 3, 0)]
+    assert body["items"][2]["id"] == body["items"][2]["iri"] == SH + "Utensil"
+    kids = client.get(f"/api/ontologies/{oid}/tree", query_string={"parent": SH + "Utensil", "limit": 1, "offset": 1})
+    body = kids.get_json()
+    validate(body, "Tree")
+    assert body["parent"] == SH + "Utensil" and body["total"] == 2 and body["offset"] == 1
+    assert [(i["label"], i["parents"]) for i in body["items"]] == [("spatula", 2)]
+
+
+def test_the_paths_to_a_class_run_from_the_top_down(client, validate):
+    oid = upload(client, SHELF, "shelf.ttl").get_json()["id"]
+    answer = client.get(f"/api/ontologies/{oid}/tree/paths", query_string={"iri": SH + "Spatula"})
+    body = answer.get_json()
+    validate(body, "TreePaths")
+    assert body == {"iri": SH + "Spatula", "truncated": False, "paths": [
+        [{"id": SH + "Tool", "label": "Tool"}, {"id": SH + "Spatula", "label": "spatula"}],
+        [{"id": SH + "Utensil", "label": "utensil"}, {"id": SH + "Spatula", "label": "spatula"}]]}
+    mixing = client.get("/api/ontologies/mixing/tree/paths", query_string={"iri": f"{MIXING}Whisk"}).get_json()
+    assert [[s["id"] for s in p] for p in mixing["paths"]] == [
+        ["http://www.ease-crc.org/ont/SOMA.owl#DesignedTool", f"{MIXING}KitchenTool", f"{MIXING}Whisk"]]
+
+
+
+
+
+@pytest.mark.parametrize("path, params, field", [
+    ("tree", {"parent": "http://example.org/none"}, "parent"),
+    ("tree", {"parent": f"{MIXING}hasIngredient"}, "parent"),  # a property is no class
+    ("tree", {"limit": 1001}, "limit"),
+    ("tree", {"limit": 0}, "limit"),
+    ("tree", {"offset": -1}, "offset"),
+    ("tree", {"offset": "first"}, "offset"),
+    ("tree/paths", {}, "iri"),
+    ("tree/paths", {"iri": "x:00ff"}, "iri"),
+])
+def test_bad_tree_requests_are_400_json_on_their_field(client, path, params, field):
+    error = error_of(client.get(f"/api/ontologies/mixing/{path}", query_string=params), 400, "invalid_request")
+    assert error["field"] == field
+
+
+@pytest.mark.parametrize("path", ["tree", "tree/paths?iri=x"])
+def test_the_tree_of_an_unknown_ontology_is_404_json(client, path):
+    error_of(client.get(f"/api/ontologies/AAAAAAAAAAAAAAAAAAAAAA/{path}"), 404, "ontology_not_found")
+
+
+def test_the_openapi_document_describes_the_tree(openapi):
+    tree = openapi["paths"]["/api/ontologies/{id}/tree"]["get"]
+    assert {p["name"] for p in tree["parameters"]} == {"id", "parent", "offset", "limit"}
+    assert {"200", "400", "404"} <= set(tree["responses"])
+    paths = openapi["paths"]["/api/ontologies/{id}/tree/paths"]["get"]
+    assert [p["name"] for p in paths["parameters"] if p["required"]] == ["id", "iri"]
+    limit = next(p for p in tree["parameters"] if p["name"] == "limit")
+    assert limit["schema"]["maximum"] == 1000

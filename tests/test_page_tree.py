@@ -213,7 +213,7 @@ def test_the_url_holds_ontology_and_focus_and_back_and_forward_go_through_the_fo
     page.get_by_test_id("ontology-select").select_option("mixing")
     drawn(page, "mixing")
     assert focus_of(page) == ("mixing", None)
-    expect(page.get_by_test_id("breadcrumbs")).to_be_hidden()
+    expect(page.get_by_test_id("breadcrumbs").get_by_role("link")).to_have_count(0)
     expect(page.get_by_test_id("node-details")).to_have_count(0)
     expect(row(page, f"{MIX}Ingredient")).to_be_visible()
     page.go_back()
@@ -288,7 +288,9 @@ def test_axe_finds_no_violation_in_the_tree_and_the_breadcrumbs(page):
     shelf(page)
     row(page, K + "Utensil").locator(".tree-toggle").click()
     row(page, K + "Spatula").click()
-    expect(page.get_by_test_id("breadcrumbs")).to_be_visible()
+    expect(page.get_by_test_id("breadcrumbs-more")).to_be_visible()
+    page.get_by_test_id("breadcrumbs-more").click()  # the second path: under utensil
+    expect(page.get_by_test_id("breadcrumbs").get_by_role("link", name="utensil")).to_be_visible()
     checked = axe(page, ["#tree-panel", "#breadcrumbs"])
     assert checked["violations"] == [], json.dumps(checked["violations"], indent=1)
     # the rules of the tree pattern did look at it

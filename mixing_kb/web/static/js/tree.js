@@ -333,18 +333,27 @@ export class ClassTree {
 }
 
 // The paths from the top of the hierarchy down to the focused class, each step a link that focuses it.
+// One line, always there, so that the graph below keeps its size; further paths open below it.
 export class Breadcrumbs {
   constructor(el, { onFocus, href } = {}) {
     this.el = el;
     this.onFocus = onFocus || (() => {});
     this.href = href || ((iri) => `?focus=${enc(iri)}`);
     this.seq = 0;
+    this.clear();
   }
 
   clear() {
     this.seq++;
-    this.el.replaceChildren();
-    this.el.hidden = true;
+    this.el.replaceChildren(h('p', { class: 'crumbs-hint' }, 'Choose a class in the tree, the graph or the search.'));
+    delete this.el.dataset.iri;
+  }
+
+  list(path) {
+    return h('ol', { class: 'crumbs' }, path.map((step, i) => h('li', {},
+      i === path.length - 1
+        ? h('span', { 'aria-current': 'location' }, step.label)
+        : h('a', { href: this.href(step.id), 'data-iri': step.id, onclick: (e) => { e.preventDefault(); this.onFocus(step.id); } }, step.label))));
   }
 
   async show(ontology, iri) {
@@ -357,14 +366,19 @@ export class Breadcrumbs {
     }
     if (seq !== this.seq) return;
     if (!data || !data.paths.length) { this.clear(); return; }
-    const shown = data.paths.slice(0, 3);
-    const more = data.paths.length - shown.length + (data.truncated ? 1 : 0);
-    const lists = shown.map((path) => h('ol', { class: 'crumbs' }, path.map((step, i) => h('li', {},
-      i === path.length - 1
-        ? h('span', { 'aria-current': 'page' }, step.label)
-        : h('a', { href: this.href(step.id), 'data-iri': step.id, onclick: (e) => { e.preventDefault(); this.onFocus(step.id); } }, step.label)))));
-    if (more > 0) lists.push(h('p', { class: 'crumbs-more' }, `and ${data.truncated ? 'more' : more} other ${more === 1 && !data.truncated ? 'path' : 'paths'}`));
-    this.el.replaceChildren(...lists);
-    this.el.hidden = false;
+    const [first, ...others] = data.paths;
+    const parts = [this.list(first)];
+    if (others.length) {
+      const more = h('div', { class: 'crumbs-others', id: 'crumbs-others', hidden: true }, others.map((p) => this.list(p)),
+        data.truncated ? h('p', { class: 'crumbs-hint' }, 'and more paths') : null);
+      const count = `${others.length}${data.truncated ? '+' : ''}`;
+      const button = h('button', { type: 'button', class: 'crumbs-more', 'aria-expanded': 'false', 'aria-controls': 'crumbs-others',
+        'data-testid': 'breadcrumbs-more',
+        onclick: () => { more.hidden = !more.hidden; button.setAttribute('aria-expanded', more.hidden ? 'false' : 'true'); },
+      }, `+${count} ${others.length === 1 && !data.truncated ? 'path' : 'paths'}`);
+      parts.push(button, more);
+    }
+    this.el.replaceChildren(...parts);
+    this.el.dataset.iri = iri;
   }
 }
