@@ -79,8 +79,9 @@ def axe(page, include: list[str]) -> dict:
     page.evaluate(AXE.read_text(encoding="utf-8") + "\n;0")
     return page.evaluate(
         """async (include) => {
-             const result = await axe.run({ include: include.map((s) => [s]) },
-                                          { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'] } });
+             const tags = ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'];
+             const context = { include: include.map((s) => [s]) };
+             const result = await axe.run(context, { runOnly: { type: 'tag', values: tags } });
              return { violations: result.violations.map((v) => ({ id: v.id, impact: v.impact,
                                                                    nodes: v.nodes.map((n) => n.target) })),
                       passes: result.passes.map((p) => p.id) };
@@ -269,8 +270,8 @@ def test_a_class_with_twenty_thousand_children_keeps_few_rows_in_the_dom(page):
     assert in_dom.count() < 80
     # to the middle and to the end: the rows there are read and drawn, and the DOM stays small
     for fraction in (0.5, 1.0):
-        top = tree.evaluate("(el, f) => { el.scrollTop = f * (el.scrollHeight - el.clientHeight); return el.scrollTop; }",
-                            fraction)
+        top = tree.evaluate(
+            "(el, f) => { el.scrollTop = f * (el.scrollHeight - el.clientHeight); return el.scrollTop; }", fraction)
         page.wait_for_function(
             """() => { const shown = visibleRows(); return shown.length > 5 && shown.every((r) => r.dataset.iri); }"""
             .replace("visibleRows()", VISIBLE))
