@@ -315,7 +315,7 @@ export class ClassTree {
       End: () => this.move(this.flat[this.flat.length - 1].key),
       ArrowRight: () => {
         if (row.placeholder || !row.item.children) return;
-        if (!row.expanded) this.expand(row).then(() => this.move(row.key));
+        if (!row.expanded) this.expand(row); // the row keeps the focus: render() gives it back
         else if (row.loading) row.ready.then(() => this.firstChild(row)); // a key pressed while they load
         else this.firstChild(row);
       },
