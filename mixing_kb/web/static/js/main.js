@@ -50,7 +50,8 @@ function showDetails(id) {
 
 // from: where the focus came from (graph, tree, search, breadcrumbs, details, url); push: a new history entry
 function focusClass(id, { from = 'app', push = true } = {}) {
-  if (focusing || !id) return; // the graph reports the focus it was given: that is no new focus
+  // the graph reports the focus it was given, at once or once drawn: that is no new focus
+  if (focusing || !id || (from === 'graph' && id === state.focus)) return;
   focusing = true;
   try {
     state.focus = id;
