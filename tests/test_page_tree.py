@@ -301,3 +301,17 @@ def test_axe_finds_no_violation_in_the_tree_and_the_breadcrumbs(page):
     expect(row(page, K + "Spatula")).to_be_visible()
     assert axe(page, ["#tree-panel", "#breadcrumbs"])["violations"] == []
     screenshot(page, "tree-600")
+
+
+def test_the_tree_folds_away_and_back(page):
+    shelf(page)
+    toggle = page.get_by_test_id("tree-toggle")
+    graph_width = page.get_by_test_id("graph").bounding_box()["width"]
+    toggle.click()
+    expect(page.get_by_test_id("class-tree")).to_be_hidden()
+    expect(toggle).to_have_attribute("aria-expanded", "false")
+    page.wait_for_function("w => document.querySelector('[data-testid=graph]').clientWidth > w + 100", arg=graph_width)
+    toggle.click()
+    expect(page.get_by_test_id("class-tree")).to_be_visible()
+    expect(toggle).to_have_attribute("aria-expanded", "true")
+    expect(rows(page)).to_have_count(3)

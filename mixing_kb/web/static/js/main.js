@@ -28,6 +28,13 @@ const crumbs = new Breadcrumbs($('breadcrumbs'), {
   href: (iri) => pageUrl(state.ontology, iri),
 });
 let focusing = false;
+$('tree-toggle').addEventListener('click', () => {
+  const panel = $('tree-panel');
+  const open = panel.dataset.collapsed === 'true';
+  panel.dataset.collapsed = open ? 'false' : 'true';
+  $('tree-toggle').setAttribute('aria-expanded', open ? 'true' : 'false');
+  $('tree-toggle').textContent = open ? 'Hide' : 'Classes';
+});
 
 function pageUrl(ontology, focus) {
   const params = new URLSearchParams();
@@ -161,13 +168,6 @@ async function refreshList(selected) {
 }
 
 $('ontology-select').addEventListener('change', (e) => loadGraph(e.target.value));
-$('tree-toggle').addEventListener('click', () => {
-  const panel = $('tree-panel');
-  const open = panel.dataset.collapsed === 'true';
-  panel.dataset.collapsed = open ? 'false' : 'true';
-  $('tree-toggle').setAttribute('aria-expanded', open ? 'true' : 'false');
-  $('tree-toggle').textContent = open ? 'Hide' : 'Classes';
-});
 
 $('upload').addEventListener('change', async (e) => {
   const file = e.target.files[0];
