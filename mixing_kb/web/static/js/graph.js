@@ -1,5 +1,10 @@
-// The graph view: vis-network with server-computed positions, physics only for small graphs,
-// and edges culled to the viewport and drawn in one stroke when there are too many to label.
+// The graph view: the whole-ontology overview (vis-network with server-computed positions, physics only for small
+// graphs, settled positions kept per ontology) and the neighbourhood of a focused node (a layered layout around it,
+// expanded and collapsed node by node), with filters, a legend and edges culled to the viewport, their labels drawn
+// flat in one pass and only where they can be read.
+import { api, enc } from './api.js';
+import { FilterControls, defaultFilters, hidden } from './filters.js';
+import { Legend } from './legend.js';
 
 const PALETTE = ['#4e79a7', '#f28e2b', '#59a14f', '#e15759', '#76b7b2', '#edc948', '#b07aa1', '#ff9da7',
   '#9c755f', '#86bcb6', '#d37295', '#a0cbe8', '#8cd17d', '#f1ce63'];
@@ -44,7 +49,8 @@ export function visOptions(count, colours, { mini = false } = {}) {
     },
     edges: {
       smooth: false, width: 1, color: { color: '#9aa5b1', highlight: '#2f6fde', hover: '#2f6fde' },
-      font: { size: 11, align: 'middle', color: '#4b5563', strokeWidth: 3, strokeColor: '#ffffff' },
+      // drawn by drawEdgeLabels, not by vis-network (rotated, stroked labels were most of a redraw)
+      font: { size: 11, align: 'horizontal', color: '#4b5563', strokeWidth: 0 },
       scaling: { min: 1, max: 1, label: { enabled: true, min: 11, max: 11, drawThreshold: big ? 9 : 6 } },
       arrows: { to: { enabled: false, scaleFactor: 0.5 } },
     },
@@ -58,9 +64,11 @@ function shade(hex) {
   return `#${[(n >> 16) & 255, (n >> 8) & 255, n & 255].map((c) => f(c).toString(16).padStart(2, '0')).join('')}`;
 }
 
-export function styleData(data) {
+export function styleData(data, colours = null) {
   const nodes = data.nodes.map((n) => {
     const node = { ...n };
+    const colour = colours && colours[n.group];
+    if (colour) node.color = { background: colour, border: shade(colour), highlight: { background: colour, border: '#111' }, hover: { background: colour, border: '#111' } };
     if (n.kind === 'expression') { node.shape = 'box'; node.font = { size: 12, face: 'ui-monospace, monospace' }; node.margin = 4; }
     else if (n.kind === 'value' || n.kind === 'datatype') { node.shape = 'box'; node.font = { size: 11 }; node.margin = 3; }
     else if (n.kind === 'thing') { node.shape = 'star'; node.size = 16; }
@@ -98,6 +106,7 @@ export function batchNodes(network) {
     const onTop = [];
     for (const id of body.nodeIndices) {
       const n = body.nodes[id];
+      if (n.options.hidden) continue;
       if (n.hover || n.selected) { onTop.push(n); continue; }
       if (n.x < tl.x || n.x > br.x || n.y < tl.y || n.y > br.y) continue;
       const colour = n.options.color.background;
@@ -120,35 +129,75 @@ export function batchNodes(network) {
   };
 }
 
-export function cullEdges(network) {
+
+const LABEL_PX = 7; // edge labels smaller than this on screen are not drawn
+const LABEL_CAP = 150; // more readable labels than this in view: only those of the selected and hovered nodes
+
+// vis-network draws every edge and each label rotated along its edge with a stroke around the text; the edges
+// outside the view are skipped here, and the labels drawn flat, unstroked, on one white box each, in one pass.
+export function cullEdges(network, view = {}) {
   const renderer = network.renderer;
   const body = network.body;
   const canvas = network.canvas;
-  const view = () => {
+  const widths = new Map();
+  const bounds = () => {
     const m = 20;
     const tl = canvas.DOMtoCanvas({ x: -m, y: -m });
     const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
     return { l: tl.x, t: tl.y, r: br.x, b: br.y };
   };
   const visible = () => {
-    const v = view();
+    const v = bounds();
     const out = [];
     for (const id of body.edgeIndices) {
       const e = body.edges[id];
-      if (!e.connected || !e.from || !e.to || e.options.hidden) continue;
+      if (!e.connected || !e.from || !e.to || e.options.hidden || e.from.options.hidden || e.to.options.hidden) continue;
       const x1 = e.from.x; const y1 = e.from.y; const x2 = e.to.x; const y2 = e.to.y;
       if (Math.max(x1, x2) < v.l || Math.min(x1, x2) > v.r || Math.max(y1, y2) < v.t || Math.min(y1, y2) > v.b) continue;
       out.push(e);
     }
     return out;
   };
+  const drawLabels = (ctx, edges) => {
+    const scale = body.view.scale;
+    if (view.hideLabels || 11 * scale < LABEL_PX) return;
+    // a subclass edge's arrow says what its label would
+    let labelled = edges.filter((e) => e.options.label && e.options.label !== 'subClassOf' && e.options.label !== 'implicit');
+    if (labelled.length > LABEL_CAP) {
+      labelled = labelled.filter((e) => e.selected || e.hover || e.from.selected || e.to.selected || e.from.hover || e.to.hover
+        || e.from.id === view.focused || e.to.id === view.focused);
+    }
+    if (!labelled.length) return;
+    ctx.font = '11px system-ui, sans-serif';
+    ctx.textAlign = 'center';
+    ctx.textBaseline = 'middle';
+    const boxes = [];
+    for (const e of labelled) {
+      const text = e.options.label;
+      let w = widths.get(text);
+      if (w === undefined) { w = ctx.measureText(text).width + 6; widths.set(text, w); }
+      boxes.push((e.from.x + e.to.x) / 2, (e.from.y + e.to.y) / 2, w);
+    }
+    ctx.fillStyle = 'rgba(255,255,255,0.85)';
+    ctx.beginPath();
+    for (let i = 0; i < boxes.length; i += 3) ctx.rect(boxes[i] - boxes[i + 2] / 2, boxes[i + 1] - 7, boxes[i + 2], 14);
+    ctx.fill();
+    ctx.fillStyle = '#4b5563';
+    for (let i = 0, j = 0; i < boxes.length; i += 3, j++) ctx.fillText(labelled[j].options.label, boxes[i], boxes[i + 1]);
+  };
   renderer._drawEdges = function drawEdges(ctx) {
     const edges = visible();
     this._lod = edges.length > LOD_EDGES;
     if (!this._lod) {
-      for (const e of edges) e.draw(ctx);
+      for (const e of edges) {
+        const values = e.getFormattingValues();
+        if (values.hidden) continue;
+        e.edgeType.drawLine(ctx, values, e.selected, e.hover, e.edgeType.getViaNode());
+      }
+      this._labelled = edges;
       return;
     }
+    this._labelled = null;
     ctx.lineWidth = 1 / body.view.scale;
     ctx.strokeStyle = 'rgba(120,130,145,0.45)';
     ctx.beginPath();
@@ -165,97 +214,607 @@ export function cullEdges(network) {
   };
   renderer._drawArrows = function drawArrows(ctx) {
     if (this._lod) return;
-    for (const e of visible()) e.drawArrows(ctx);
+    const edges = this._labelled || visible();
+    for (const e of edges) e.drawArrows(ctx);
+    drawLabels(ctx, edges);
   };
 }
 
+const ROW = 130; // canvas units between the rows of the neighbourhood layout
+const SUBROW = 56; // between the wrapped lines of one row
+const ROW_WIDTH = 1500; // a row wider than this wraps
+const GAP = 24;
+const HIERARCHY = new Set(['subClassOf', 'implicit']);
+
+function nodeWidth(n) {
+  const text = String(n.label || '');
+  return Math.min(260, Math.max(50, text.length * 7 + 16));
+}
+
+/** Positions around focus: its parents in the rows above, children and everything else below, rows wrapped. */
+export function layered(nodes, edges, focus) {
+  const byId = new Map(nodes.map((n) => [n.id, n]));
+  const links = new Map();
+  const link = (a, b, up) => { let l = links.get(a); if (!l) { l = []; links.set(a, l); } l.push([b, up]); };
+  for (const e of edges) {
+    if (!byId.has(e.from) || !byId.has(e.to)) continue;
+    const hier = HIERARCHY.has(e.kind);
+    link(e.from, e.to, hier ? -1 : 0); // e.to is a parent of e.from
+    link(e.to, e.from, hier ? 1 : 0);
+  }
+  const row = new Map([[focus, 0]]);
+  const pred = new Map();
+  let frontier = [focus];
+  while (frontier.length) {
+    const next = [];
+    for (const id of frontier) {
+      const r = row.get(id);
+      for (const [m, up] of links.get(id) || []) {
+        if (row.has(m)) continue;
+        row.set(m, up === -1 ? r - 1 : up === 1 ? r + 1 : (r < 0 ? r - 1 : r + 1));
+        pred.set(m, id);
+        next.push(m);
+      }
+    }
+    frontier = next;
+  }
+  let far = 0;
+  for (const r of row.values()) far = Math.max(far, Math.abs(r));
+  for (const n of nodes) if (!row.has(n.id)) row.set(n.id, far + 1); // not joined to the focus: in a last row
+  const rows = new Map();
+  for (const [id, r] of row) { let l = rows.get(r); if (!l) { l = []; rows.set(r, l); } l.push(id); }
+  const positions = {};
+  positions[focus] = { x: 0, y: 0 };
+  const order = [...rows.keys()].filter((r) => r !== 0).sort((a, b) => Math.abs(a) - Math.abs(b) || a - b);
+  const kindOrder = (id) => { const k = byId.get(id).kind; return k === 'class' || k === 'thing' ? 0 : k === 'expression' ? 1 : 2; };
+  let above = 0; // how far up the rows above reach, and down the rows below
+  let below = 0;
+  for (const r of order) {
+    const ids = rows.get(r);
+    const px = (id) => (pred.has(id) && positions[pred.get(id)] ? positions[pred.get(id)].x : 0);
+    ids.sort((a, b) => px(a) - px(b) || kindOrder(a) - kindOrder(b) || String(byId.get(a).label).localeCompare(String(byId.get(b).label)));
+    const lines = [[]];
+    let width = 0;
+    for (const id of ids) {
+      const w = nodeWidth(byId.get(id)) + GAP;
+      if (width + w > ROW_WIDTH && lines[lines.length - 1].length) { lines.push([]); width = 0; }
+      lines[lines.length - 1].push([id, w]);
+      width += w;
+    }
+    const up = r < 0;
+    let y = up ? -(above + ROW) : below + ROW;
+    for (const line of lines) {
+      const total = line.reduce((s, [, w]) => s + w, 0);
+      const centre = line.reduce((s, [id]) => s + px(id), 0) / line.length;
+      let x = Math.max(-ROW_WIDTH / 2, Math.min(ROW_WIDTH / 2 - total, centre - total / 2));
+      for (const [id, w] of line) { positions[id] = { x: x + w / 2, y }; x += w; }
+      y += up ? -SUBROW : SUBROW;
+    }
+    if (up) above = -y - SUBROW; else below = y - SUBROW;
+  }
+  return positions;
+}
+
+/** A grid of the boxes nodes take, to place new ones where nothing is. */
+class Occupied {
+  constructor() { this.cells = new Map(); }
+
+  key(cx, cy) { return `${cx},${cy}`; }
+
+  add(x, y, w) {
+    const k = this.key(Math.floor(x / 100), Math.floor(y / 50));
+    let l = this.cells.get(k);
+    if (!l) { l = []; this.cells.set(k, l); }
+    l.push(x, y, w);
+  }
+
+  free(x, y, w) {
+    const cx = Math.floor(x / 100); const cy = Math.floor(y / 50);
+    for (let i = cx - 3; i <= cx + 3; i++) {
+      for (let j = cy - 1; j <= cy + 1; j++) {
+        const l = this.cells.get(this.key(i, j));
+        if (!l) continue;
+        for (let k = 0; k < l.length; k += 3) {
+          if (Math.abs(l[k] - x) < (l[k + 2] + w) / 2 + 8 && Math.abs(l[k + 1] - y) < 44) return false;
+        }
+      }
+    }
+    return true;
+  }
+}
+
+const KIND_LABELS = {
+  thing: 'owl:Thing', expression: 'Class expressions', value: 'Values and datatypes', individual: 'Individuals',
+  property: 'Properties', other: 'Other',
+};
+
 export class GraphView {
-  constructor(container, { legend, status, onSelect } = {}) {
+  constructor(container, { legend, status, toolbar, onSelect, onFocus } = {}) {
     this.container = container;
     this.legendEl = legend;
     this.statusEl = status;
     this.onSelect = onSelect || (() => {});
-    this.network = null;
-    this.data = null;
-    this.metrics = { draws: [] };
+    this.onFocus = onFocus || (() => {});
+    this.ontology = null;
+    this.mode = 'overview';
+    this.focused = null;
+    this.depth = 1;
+    this.filters = defaultFilters();
+    this.positionCache = new Map(); // settled overview positions by ontology and views: no physics on a switch back
+    this.metrics = { draws: [], stabilizations: 0 };
+    this.overview = null; // {el, network, nodes, edges, data}
+    this.hood = null;
+    this.container.setAttribute('role', 'application');
+    this.container.setAttribute('aria-roledescription', 'graph');
+    this.container.tabIndex = 0;
+    this.container.setAttribute('aria-label', 'Ontology graph. Keys: arrows pan, + and − zoom, n and p select the next '
+      + 'or previous node, Enter shows its neighbourhood, e expands it, c collapses it.');
+    this.container.addEventListener('keydown', (e) => this.key(e));
+    this.legend = legend ? new Legend(legend, { onPick: (group) => this.selectGroup(group) }) : null;
+    if (toolbar) this.buildToolbar(toolbar);
   }
+
+  get network() { return this.current ? this.current.network : null; }
+
+  get nodes() { return this.current ? this.current.nodes : null; }
+
+  get edges() { return this.current ? this.current.edges : null; }
+
+  get data() { return this.current ? this.current.data : null; }
+
+  get current() { return this.mode === 'neighbourhood' && this.hood ? this.hood : this.overview; }
 
   setState(state) {
     this.container.dataset.state = state;
   }
 
-  load(data) {
+  buildToolbar(bar) {
+    const button = (testid, text, title, onClick) => {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.dataset.testid = testid;
+      b.textContent = text;
+      b.title = title;
+      b.addEventListener('click', onClick);
+      return b;
+    };
+    this.overviewButton = button('overview-button', 'Overview', 'Back to the whole ontology', () => this.showOverview());
+    const hops = document.createElement('select');
+    hops.id = 'neighbourhood-hops';
+    hops.dataset.testid = 'neighbourhood-hops';
+    for (const n of [1, 2, 3]) {
+      const o = document.createElement('option');
+      o.value = String(n);
+      o.textContent = String(n);
+      hops.append(o);
+    }
+    hops.addEventListener('change', () => {
+      this.depth = Number(hops.value);
+      if (this.mode === 'neighbourhood' && this.focused) this.focus(this.focused, { emit: false });
+    });
+    this.hopsSelect = hops;
+    const hopsLabel = document.createElement('label');
+    hopsLabel.htmlFor = hops.id;
+    hopsLabel.textContent = 'Hops';
+    const group = (...children) => { const s = document.createElement('span'); s.className = 'group'; s.append(...children); return s; };
+    this.expandButton = button('expand-node', 'Expand', 'Add the neighbours of the selected node (double-click, or e)', () => this.toggleSelected(true));
+    this.collapseButton = button('collapse-node', 'Collapse', 'Remove what expanding the selected node added (c)', () => this.toggleSelected(false));
+    const fit = button('fit-view', 'Fit', 'Show the whole view', () => this.fit());
+    const filters = document.createElement('span');
+    filters.className = 'filters';
+    this.filterControls = new FilterControls(filters, { onChange: (f) => { this.filters = f; this.applyFilters(); } });
+    this.filters = this.filterControls.filters;
+    bar.append(group(this.overviewButton, hopsLabel, hops, this.expandButton, this.collapseButton, fit), filters);
+    this.syncToolbar();
+  }
+
+  syncToolbar() {
+    if (!this.overviewButton) return;
+    const hood = this.mode === 'neighbourhood';
+    this.overviewButton.setAttribute('aria-pressed', hood ? 'false' : 'true');
+    this.container.dataset.view = this.mode;
+  }
+
+  // ---- overview
+
+  /** Draws the whole graph (or the server's top part); positions settled before for key are reused. */
+  load(data, { ontology = null, key = null } = {}) {
     this.setState('loading');
     const t0 = performance.now();
-    this.metrics = { draws: [], started: t0 };
-    if (this.network) { this.network.destroy(); this.network = null; }
-    this.data = data;
-    this.colours = groupColours(data.groups);
-    const styled = styleData(data);
-    if (styled.nodes.length <= SMALL_GRAPH) {
+    this.metrics = { draws: [], started: t0, stabilizations: this.metrics.stabilizations || 0 };
+    if (this.overview) { this.overview.network.destroy(); this.overview.el.remove(); this.overview = null; }
+    if (this.hood) { this.hood.network.destroy(); this.hood.el.remove(); this.hood = null; }
+    this.mode = 'overview';
+    this.focused = null;
+    this.expansions = new Map();
+    if (ontology !== this.ontology) this.colours = {};
+    this.ontology = ontology;
+    this.key = key;
+    this.addColours(data.groups, data.nodes);
+    const styled = styleData(data, this.colours);
+    const cached = key ? this.positionCache.get(key) : null;
+    if (cached) {
+      for (const n of styled.nodes) { const p = cached[n.id]; if (p) { n.x = p.x; n.y = p.y; } }
+    } else if (styled.nodes.length <= SMALL_GRAPH) {
       // the server spaces its radial layout for big graphs; started closer, the physics run settles at a readable zoom
       for (const n of styled.nodes) if (typeof n.x === 'number') { n.x *= 0.3; n.y *= 0.3; }
     }
-    this.nodes = new vis.DataSet(styled.nodes);
-    this.edges = new vis.DataSet(styled.edges);
     const options = visOptions(styled.nodes.length, this.colours);
-    this.network = new vis.Network(this.container, { nodes: this.nodes, edges: this.edges }, options);
-    cullEdges(this.network);
-    if (styled.nodes.length > SMALL_GRAPH) batchNodes(this.network);
-    let before = 0;
-    this.network.on('beforeDrawing', () => { before = performance.now(); });
-    this.network.on('afterDrawing', () => {
-      const ms = performance.now() - before;
-      this.metrics.draws.push(ms);
-      if (this.metrics.draws.length > 50) this.metrics.draws.shift();
-      if (!this.metrics.firstDraw) this.metrics.firstDraw = performance.now() - t0;
-    });
-    this.network.on('click', (params) => {
-      if (params.nodes.length) { this.onSelect(params.nodes[0]); return; }
-      const near = this.nearestNode(params.pointer.canvas, 5);
-      if (near !== null) { this.network.selectNodes([near]); this.onSelect(near); }
-    });
+    if (cached) options.physics = false;
+    this.overview = this.makeLayer(styled, options, data);
+    this.syncToolbar();
+    this.show(this.overview);
+    const network = this.overview.network;
     const ready = () => {
       this.metrics.ready = performance.now() - t0;
+      this.applyFilters();
       this.setState('ready');
     };
     if (options.physics) {
-      this.network.once('stabilizationIterationsDone', () => {
-        this.network.setOptions({ physics: false });
-        this.network.fit();
+      network.once('stabilizationIterationsDone', () => {
+        network.setOptions({ physics: false });
+        if (key) this.positionCache.set(key, network.getPositions());
+        network.fit({ animation: false });
         ready();
       });
     } else {
-      this.network.once('afterDrawing', () => { this.network.fit(); ready(); });
+      network.once('afterDrawing', () => { network.fit({ animation: false }); ready(); });
     }
-    this.renderLegend(data.groups);
-    this.renderStatus(data.stats);
+    this.update();
   }
 
-  renderLegend(groups) {
-    if (!this.legendEl) return;
-    this.legendEl.replaceChildren();
-    for (const [name, info] of Object.entries(groups || {})) {
-      const row = document.createElement('div');
-      row.dataset.group = name;
-      row.title = info.iri || info.label;
-      const sw = document.createElement('span');
-      sw.className = 'swatch';
-      sw.style.background = this.colours[name];
-      row.append(sw, document.createTextNode(info.label + (info.classes ? ` (${info.classes})` : '')));
-      row.addEventListener('click', () => this.selectGroup(name));
-      this.legendEl.append(row);
+  addColours(groups, nodes) {
+    let i = Object.values(this.colours).filter((c) => !Object.values(FIXED).includes(c)).length;
+    const names = new Set(Object.keys(groups || {}));
+    for (const n of nodes || []) names.add(n.group);
+    for (const name of names) {
+      if (name && !this.colours[name]) this.colours[name] = FIXED[name] || PALETTE[i++ % PALETTE.length];
     }
   }
 
-  renderStatus(stats) {
-    if (!this.statusEl || !stats) return;
-    this.statusEl.textContent = `${stats.classes} classes · ${stats.nodes} nodes · ${stats.edges} edges · ${stats.triples} triples`;
+  makeLayer(styled, options, data) {
+    const el = document.createElement('div');
+    el.className = 'graph-layer';
+    this.container.append(el);
+    const nodes = new vis.DataSet(styled.nodes);
+    const edges = new vis.DataSet(styled.edges);
+    const network = new vis.Network(el, { nodes, edges }, options);
+    const layer = { el, network, nodes, edges, data, view: { hideLabels: this.filters.hideLabels, focused: null } };
+    cullEdges(network, layer.view);
+    if (styled.nodes.length > SMALL_GRAPH) batchNodes(network);
+    let before = 0;
+    network.on('beforeDrawing', () => { before = performance.now(); });
+    network.on('afterDrawing', () => {
+      const ms = performance.now() - before;
+      this.metrics.draws.push(ms);
+      if (this.metrics.draws.length > 50) this.metrics.draws.shift();
+      if (!this.metrics.firstDraw) this.metrics.firstDraw = performance.now() - this.metrics.started;
+      if (this.pendingDraw) { const done = this.pendingDraw; this.pendingDraw = null; done(performance.now()); }
+    });
+    network.on('stabilizationIterationsDone', () => { this.metrics.stabilizations++; });
+    network.on('click', (params) => {
+      if (params.nodes.length) { this.onSelect(params.nodes[0]); return; }
+      const near = this.nearestNode(params.pointer.canvas, 5);
+      if (near !== null) { network.selectNodes([near]); this.onSelect(near); }
+    });
+    network.on('doubleClick', (params) => {
+      const id = params.nodes.length ? params.nodes[0] : null;
+      if (id === null) return;
+      if (this.mode === 'neighbourhood') this.toggle(id);
+      else this.focus(id);
+    });
+    return layer;
+  }
+
+  show(layer) {
+    for (const l of [this.overview, this.hood]) if (l) l.el.classList.toggle('shown', l === layer);
+  }
+
+  /** Back to the whole-ontology map, as it was left. */
+  showOverview() {
+    if (!this.overview) return false;
+    this.mode = 'overview';
+    this.show(this.overview);
+    this.syncToolbar();
+    if (this.focused && this.overview.nodes.get(this.focused)) this.overview.network.selectNodes([this.focused]);
+    this.overview.network.redraw();
+    this.update();
+    return true;
+  }
+
+  // ---- neighbourhood
+
+  /** Shows id and what lies within the chosen hops, laid out around it; resolves false if the server has no such node. */
+  async focus(id, { emit = true } = {}) {
+    if (!this.ontology || id === null || id === undefined) return false;
+    const asked = id;
+    this.asked = asked;
+    let data;
+    try {
+      data = await api.get(`/api/ontologies/${enc(this.ontology)}/graph?focus=${enc(id)}&depth=${this.depth}`);
+    } catch (err) {
+      if (this.asked === asked) this.asked = null;
+      if (err.status === 400 || err.status === 404) return false;
+      throw err;
+    }
+    if (this.asked !== asked) return false; // a later focus won
+    this.showHood(id, data);
+    if (emit) this.onFocus(id);
+    this.onSelect(id);
+    return true;
+  }
+
+  showHood(id, data) {
+    this.addColours(data.groups, data.nodes);
+    const positions = layered(data.nodes, data.edges, id);
+    const styled = styleData(data, this.colours);
+    for (const n of styled.nodes) { const p = positions[n.id]; if (p) { n.x = p.x; n.y = p.y; } }
+    const ownNodes = new Set(data.nodes.map((n) => n.id));
+    const ownEdges = new Set(data.edges.map((e) => e.id));
+    const view = { nodes: new Map(data.nodes.map((n) => [n.id, n])), edges: new Map(data.edges.map((e) => [e.id, e])) };
+    const hoodData = { nodes: data.nodes, edges: data.edges, groups: data.groups, stats: data.stats, partial: true,
+      focus: id, depth: data.depth };
+    if (!this.hood) {
+      const options = visOptions(styled.nodes.length, this.colours);
+      options.physics = false;
+      options.interaction.hover = true;
+      options.interaction.hideEdgesOnDrag = false;
+      options.interaction.hideEdgesOnZoom = false;
+      this.hood = this.makeLayer(styled, options, hoodData);
+    } else {
+      this.hood.nodes.clear();
+      this.hood.edges.clear();
+      this.hood.nodes.add(styled.nodes);
+      this.hood.edges.add(styled.edges);
+      this.hood.data = hoodData;
+    }
+    this.hood.base = { nodes: ownNodes, edges: ownEdges };
+    this.hood.all = view;
+    this.expansions = new Map();
+    this.mode = 'neighbourhood';
+    this.focused = id;
+    this.hood.view.focused = id;
+    this.show(this.hood);
+    this.syncToolbar();
+    this.applyFilters();
+    this.hood.network.selectNodes([id]);
+    this.hood.network.fit({ animation: false });
+    this.update();
+    this.setState('ready');
+  }
+
+  /** Expands id when it is not expanded (or expand is true), otherwise collapses it. */
+  toggle(id, expand = null) {
+    if (this.mode !== 'neighbourhood' || !this.hood) return Promise.resolve(false);
+    const open = this.expansions.has(id);
+    if (expand === true || (expand === null && !open)) return this.expand(id);
+    return Promise.resolve(this.collapse(id));
+  }
+
+  toggleSelected(expand) {
+    const id = this.network && this.network.getSelectedNodes()[0];
+    if (id === undefined || id === null) return Promise.resolve(false);
+    return this.toggle(id, expand);
+  }
+
+  /** Fetches id's 1-hop neighbourhood and merges what is new, placed near id. */
+  async expand(id) {
+    const started = performance.now();
+    if (this.expansions.has(id)) return true;
+    const hood = this.hood;
+    const data = await api.get(`/api/ontologies/${enc(this.ontology)}/graph?focus=${enc(id)}&depth=1`);
+    if (hood !== this.hood || this.mode !== 'neighbourhood' || !this.hood.nodes.get(id)) return false;
+    this.addColours(data.groups, data.nodes);
+    const fresh = data.nodes.filter((n) => !this.hood.nodes.get(n.id));
+    const freshEdges = data.edges.filter((e) => !this.hood.edges.get(e.id));
+    const positions = this.hood.network.getPositions();
+    const centre = positions[id];
+    const occupied = new Occupied();
+    for (const nid in positions) occupied.add(positions[nid].x, positions[nid].y, nodeWidth(this.hood.all.nodes.get(nid) || {}));
+    const parents = new Set(data.edges.filter((e) => HIERARCHY.has(e.kind) && e.from === id).map((e) => e.to));
+    const styled = styleData({ nodes: fresh, edges: freshEdges }, this.colours);
+    for (const n of styled.nodes) {
+      const up = parents.has(n.id);
+      const w = nodeWidth(n);
+      let placed = null;
+      for (let line = 1; line < 40 && !placed; line++) {
+        const y = centre.y + (up ? -1 : 1) * (ROW * 0.8 + (line - 1) * SUBROW);
+        for (let k = 0; k < 14; k++) {
+          const x = centre.x + (k % 2 ? 1 : -1) * Math.ceil(k / 2) * (w / 2 + GAP);
+          if (occupied.free(x, y, w)) { placed = { x, y }; break; }
+        }
+      }
+      placed = placed || { x: centre.x, y: centre.y + ROW };
+      n.x = placed.x;
+      n.y = placed.y;
+      occupied.add(n.x, n.y, w);
+    }
+    for (const n of data.nodes) this.hood.all.nodes.set(n.id, n);
+    for (const e of data.edges) this.hood.all.edges.set(e.id, e);
+    this.expansions.set(id, { nodes: new Set(data.nodes.map((n) => n.id)), edges: new Set(data.edges.map((e) => e.id)) });
+    const drawn = new Promise((resolve) => { this.pendingDraw = resolve; });
+    this.hood.nodes.add(styled.nodes);
+    this.hood.edges.add(styled.edges);
+    this.syncHoodData();
+    this.applyFilters();
+    this.update();
+    this.keepInView(styled.nodes.map((n) => n.id).concat([id]));
+    this.hood.network.redraw();
+    const at = await drawn;
+    this.metrics.expand = { id, ms: at - started, added: styled.nodes.length };
+    return true;
+  }
+
+  /** Removes what expanding id added, except what the focus's neighbourhood or another expansion also holds. */
+  collapse(id) {
+    const own = this.expansions.get(id);
+    if (!own) return false;
+    this.expansions.delete(id);
+    const kept = (nid) => nid === id || nid === this.focused || this.hood.base.nodes.has(nid)
+      || [...this.expansions.values()].some((x) => x.nodes.has(nid));
+    const gone = [...own.nodes].filter((nid) => !kept(nid));
+    for (const nid of gone) if (this.expansions.has(nid)) this.collapse(nid);
+    const still = gone.filter((nid) => this.hood.nodes.get(nid) && !kept(nid));
+    this.hood.nodes.remove(still);
+    const edgeKept = (eid) => this.hood.base.edges.has(eid) || [...this.expansions.values()].some((x) => x.edges.has(eid));
+    const dropEdges = [];
+    this.hood.edges.forEach((e) => {
+      if (!this.hood.nodes.get(e.from) || !this.hood.nodes.get(e.to) || !edgeKept(e.id)) dropEdges.push(e.id);
+    });
+    this.hood.edges.remove(dropEdges);
+    this.syncHoodData();
+    this.applyFilters();
+    this.update();
+    return true;
+  }
+
+  syncHoodData() {
+    const nodes = this.hood.nodes.getIds().map((nid) => this.hood.all.nodes.get(nid));
+    const edges = this.hood.edges.getIds().map((eid) => this.hood.all.edges.get(eid));
+    this.hood.data = { ...this.hood.data, nodes, edges };
+  }
+
+  keepInView(ids) {
+    const n = this.network;
+    const w = this.container.clientWidth;
+    const h = this.container.clientHeight;
+    const pos = n.getPositions(ids);
+    const outside = Object.values(pos).some((p) => { const d = n.canvasToDOM(p); return d.x < 0 || d.y < 0 || d.x > w || d.y > h; });
+    if (outside) n.fit({ animation: false });
+  }
+
+  fit() {
+    if (this.network) this.network.fit({ animation: false });
+  }
+
+  // ---- filters, legend, status
+
+  applyFilters() {
+    const layer = this.current;
+    if (!layer) return;
+    layer.view.hideLabels = this.filters.hideLabels;
+    const { nodes, edges } = layer.data;
+    const hide = hidden(nodes, edges, this.filters, this.mode === 'neighbourhood' ? this.focused : null);
+    const was = layer.hidden || { nodes: new Set(), edges: new Set() };
+    const nodeUpdates = [];
+    for (const n of nodes) if (hide.nodes.has(n.id) !== was.nodes.has(n.id)) nodeUpdates.push({ id: n.id, hidden: hide.nodes.has(n.id) });
+    const edgeUpdates = [];
+    for (const e of edges) if (hide.edges.has(e.id) !== was.edges.has(e.id)) edgeUpdates.push({ id: e.id, hidden: hide.edges.has(e.id) });
+    if (nodeUpdates.length) layer.nodes.update(nodeUpdates);
+    if (edgeUpdates.length) layer.edges.update(edgeUpdates);
+    layer.hidden = hide;
+    layer.network.redraw();
+    this.update();
+  }
+
+  /** The legend and the status line, from what the current view shows. */
+  update() {
+    const layer = this.current;
+    if (!layer) return;
+    const hide = layer.hidden || { nodes: new Set(), edges: new Set() };
+    const counts = new Map();
+    let shownNodes = 0;
+    let classes = 0;
+    for (const n of layer.data.nodes) {
+      if (hide.nodes.has(n.id)) continue;
+      shownNodes++;
+      if (n.kind === 'class') classes++;
+      counts.set(n.group, (counts.get(n.group) || 0) + 1);
+    }
+    const shownEdges = layer.data.edges.filter((e) => !hide.edges.has(e.id)).length;
+    if (this.legend) {
+      const info = { ...(this.overview ? this.overview.data.groups : {}), ...(layer.data.groups || {}) };
+      const rows = [...counts].map(([group, count]) => {
+        const g = info[group] || {};
+        const label = g.label || KIND_LABELS[group] || group;
+        return { group, label, count, colour: this.colours[group] || FIXED.other, title: g.iri || label };
+      }).sort((a, b) => b.count - a.count || a.label.localeCompare(b.label));
+      this.legend.render(rows);
+    }
+    if (this.statusEl) {
+      const stats = (this.overview && this.overview.data.stats) || layer.data.stats || {};
+      const total = layer.data.nodes.length;
+      const where = this.mode === 'neighbourhood'
+        ? `neighbourhood of ${this.labelOf(this.focused)} (${this.depth} hop${this.depth > 1 ? 's' : ''})`
+        : (layer.data.partial ? 'overview (top classes)' : 'overview');
+      const parts = [where, `${classes} classes`, shownNodes === total ? `${total} nodes` : `${shownNodes} of ${total} nodes`,
+        `${shownEdges} edges`];
+      if (stats.classes !== undefined) parts.push(`ontology: ${stats.classes} classes, ${stats.triples} triples`);
+      this.statusEl.textContent = parts.join(' · ');
+    }
+  }
+
+  labelOf(id) {
+    const layer = this.current;
+    const n = layer && layer.all ? layer.all.nodes.get(id) : layer && layer.data.nodes.find((x) => x.id === id);
+    return n ? n.label : id;
   }
 
   selectGroup(name) {
-    const ids = this.nodes.getIds({ filter: (n) => n.group === name });
+    const ids = this.nodes.getIds({ filter: (n) => n.group === name && !n.hidden });
     this.network.selectNodes(ids);
+  }
+
+  // ---- keyboard
+
+  key(e) {
+    if (e.target !== this.container || !this.network) return;
+    const selected = this.network.getSelectedNodes()[0];
+    if (e.key === 'n' || e.key === 'p') {
+      const ids = this.visibleNodeIds();
+      if (!ids.length) return;
+      const pos = this.network.getPositions(ids);
+      ids.sort((a, b) => pos[a].y - pos[b].y || pos[a].x - pos[b].x);
+      const at = ids.indexOf(selected);
+      const next = ids[(at + (e.key === 'n' ? 1 : ids.length - 1) + (at < 0 && e.key === 'p' ? 1 : 0)) % ids.length];
+      this.network.selectNodes([next]);
+      this.onSelect(next);
+      e.preventDefault();
+    } else if (e.key === 'Enter' && selected !== undefined) {
+      this.focus(selected);
+      e.preventDefault();
+    } else if (e.key === 'e' && selected !== undefined) {
+      this.toggle(selected, true);
+    } else if (e.key === 'c' && selected !== undefined) {
+      this.toggle(selected, false);
+    } else if (e.key === 'f') {
+      this.fit();
+    }
+  }
+
+  // ---- hooks for the tests and tools
+
+  /** Ids of the nodes drawn inside the viewport. */
+  visibleNodeIds() {
+    const layer = this.current;
+    if (!layer) return [];
+    const n = layer.network;
+    const w = this.container.clientWidth;
+    const h = this.container.clientHeight;
+    const tl = n.DOMtoCanvas({ x: 0, y: 0 });
+    const br = n.DOMtoCanvas({ x: w, y: h });
+    const pos = n.getPositions();
+    const hide = layer.hidden || { nodes: new Set() };
+    return Object.keys(pos).filter((id) => !hide.nodes.has(id)
+      && pos[id].x >= tl.x && pos[id].x <= br.x && pos[id].y >= tl.y && pos[id].y <= br.y);
+  }
+
+  focusedId() {
+    return this.mode === 'neighbourhood' ? this.focused : (this.focused || null);
+  }
+
+  /** Ids of the nodes joined to id by a drawn edge of the current view. */
+  neighbourIds(id) {
+    const layer = this.current;
+    if (!layer) return [];
+    const hide = layer.hidden || { nodes: new Set(), edges: new Set() };
+    const out = new Set();
+    for (const e of layer.data.edges) {
+      if (hide.edges.has(e.id)) continue;
+      if (e.from === id) out.add(e.to);
+      else if (e.to === id) out.add(e.from);
+    }
+    return [...out];
   }
 
   // Zoomed far out a node is a pixel or two wide: a click within a few pixels of one means that node.
@@ -272,29 +831,8 @@ export class GraphView {
     return best;
   }
 
-  neighbours(id) {
-    const parents = [];
-    const children = [];
-    for (const e of this.data.edges) {
-      if (e.kind !== 'subClassOf' && e.kind !== 'implicit') continue;
-      if (e.from === id) parents.push(e.to);
-      if (e.to === id) children.push(e.from);
-    }
-    return { parents, children };
-  }
-
-  focus(id) {
-    if (!this.network || !this.nodes.get(id)) return false;
-    const { parents, children } = this.neighbours(id);
-    this.network.selectNodes([id, ...parents, ...children], true);
-    this.network.focus(id, { scale: Math.max(this.network.getScale(), 1.0), animation: { duration: 400, easingFunction: 'easeInOutQuad' } });
-    this.focused = id;
-    this.onSelect(id);
-    return true;
-  }
-
   exportPNG(name) {
-    const canvas = this.container.querySelector('canvas');
+    const canvas = this.network.canvas.frame.canvas;
     const link = document.createElement('a');
     link.download = `${name || 'graph'}.png`;
     link.href = canvas.toDataURL('image/png');

@@ -14,6 +14,7 @@ const $ = (id) => document.getElementById(id);
 const graph = new GraphView($('graph'), {
   legend: $('legend'),
   status: $('graph-status'),
+  toolbar: $('graph-toolbar'),
   onSelect: (id) => {
     renderDetails(document.querySelector('[data-tab-body=details]'), graph, id, (nid) => graph.focus(nid));
     selectTab('details');
@@ -36,7 +37,7 @@ async function loadGraph(id) {
     const data = await api.get(`/api/ontologies/${enc(id)}/graph${views.length ? `?views=${views.join(',')}` : ''}`);
     graph.metrics.fetchMs = performance.now() - t0;
     state.ontology = id;
-    graph.load(data);
+    graph.load(data, { ontology: id, key: `${id}|${state.views.join(',')}` });
     queryBuilder.reset();
   } catch (err) {
     graph.setState('error');
@@ -95,15 +96,20 @@ $('views-toggle').addEventListener('click', () => {
   loadGraph(state.ontology);
 });
 
-$('export-png').addEventListener('click', () => graph.exportPNG(state.ontology));
-$('export-json').addEventListener('click', () => graph.exportJSON(state.ontology));
+// exports are named after the ontology's file, not the random id an upload gets
+const exportName = () => {
+  const record = state.ontologies.find((o) => o.id === state.ontology);
+  return record && record.name ? record.name.replace(/\.[^.]+$/, '') : state.ontology;
+};
+$('export-png').addEventListener('click', () => graph.exportPNG(exportName()));
+$('export-json').addEventListener('click', () => graph.exportJSON(exportName()));
 
 new SearchBox({
   input: $('search-input'),
   button: $('search-button'),
   list: $('search-suggestions'),
   ontology: () => state.ontology,
-  onFocus: (hit) => { if (!graph.focus(hit.id)) showError('That class is not in the drawn graph.', ''); },
+  onFocus: async (hit) => { if (!await graph.focus(hit.id)) showError('That class is not in the graph.', ''); },
 });
 
 const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });
