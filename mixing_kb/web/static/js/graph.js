@@ -349,7 +349,7 @@ export class GraphView {
     this.container.tabIndex = 0;
     this.container.setAttribute('aria-label', 'Ontology graph. Keys: arrows pan, + and − zoom, n and p select the next '
       + 'or previous node, Enter shows its neighbourhood, e expands it, c collapses it.');
-    this.container.addEventListener('keydown', (e) => this.key(e));
+    this.container.addEventListener('keydown', (e) => this.onKey(e));
     this.legend = legend ? new Legend(legend, { onPick: (group) => this.selectGroup(group) }) : null;
     if (toolbar) this.buildToolbar(toolbar);
   }
@@ -400,11 +400,18 @@ export class GraphView {
     this.expandButton = button('expand-node', 'Expand', 'Add the neighbours of the selected node (double-click, or e)', () => this.toggleSelected(true));
     this.collapseButton = button('collapse-node', 'Collapse', 'Remove what expanding the selected node added (c)', () => this.toggleSelected(false));
     const fit = button('fit-view', 'Fit', 'Show the whole view', () => this.fit());
+    // a disclosure, so that on a narrow screen the filters take one line until opened
+    const menu = document.createElement('details');
+    menu.className = 'filter-menu';
+    menu.open = !(window.matchMedia && window.matchMedia('(max-width: 800px)').matches);
+    const summary = document.createElement('summary');
+    summary.textContent = 'Filters';
     const filters = document.createElement('span');
     filters.className = 'filters';
+    menu.append(summary, filters);
     this.filterControls = new FilterControls(filters, { onChange: (f) => { this.filters = f; this.applyFilters(); } });
     this.filters = this.filterControls.filters;
-    bar.append(group(this.overviewButton, hopsLabel, hops, this.expandButton, this.collapseButton, fit), filters);
+    bar.append(group(this.overviewButton, hopsLabel, hops, this.expandButton, this.collapseButton, fit), menu);
     this.syncToolbar();
   }
 
@@ -757,7 +764,7 @@ export class GraphView {
 
   // ---- keyboard
 
-  key(e) {
+  onKey(e) {
     if (e.target !== this.container || !this.network) return;
     const selected = this.network.getSelectedNodes()[0];
     if (e.key === 'n' || e.key === 'p') {
