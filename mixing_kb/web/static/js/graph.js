@@ -584,8 +584,9 @@ export class GraphView {
     this.show(this.hood);
     this.syncToolbar();
     this.applyFilters();
-    this.hood.network.selectNodes([id]);
-    this.hood.network.fit({ animation: false });
+    const near = data.edges.filter((e) => HIERARCHY.has(e.kind) && (e.from === id || e.to === id)).map((e) => (e.from === id ? e.to : e.from));
+    this.hood.network.selectNodes([id, ...near.filter((n) => n !== id)]);
+    this.centre(id, positions);
     this.update();
     this.setState('ready');
   }
@@ -648,7 +649,7 @@ export class GraphView {
     this.keepInView(styled.nodes.map((n) => n.id).concat([id]));
     this.hood.network.redraw();
     const at = await drawn;
-    this.metrics.expand = { id, ms: at - started, added: styled.nodes.length };
+    this.metrics.expand = { id, ms: at - started, at, added: styled.nodes.length };
     return true;
   }
 
@@ -688,6 +689,22 @@ export class GraphView {
     const pos = n.getPositions(ids);
     const outside = Object.values(pos).some((p) => { const d = n.canvasToDOM(p); return d.x < 0 || d.y < 0 || d.x > w || d.y > h; });
     if (outside) n.fit({ animation: false });
+  }
+
+  // The focus in the middle, zoomed so that all of its neighbourhood is on screen (the layout is about centred on it).
+  centre(id, positions) {
+    const w = this.container.clientWidth;
+    const h = this.container.clientHeight;
+    const c = positions[id];
+    let dx = 1;
+    let dy = 1;
+    for (const nid in positions) {
+      const node = this.hood.all.nodes.get(nid);
+      dx = Math.max(dx, Math.abs(positions[nid].x - c.x) + (node ? nodeWidth(node) / 2 : 30));
+      dy = Math.max(dy, Math.abs(positions[nid].y - c.y) + 30);
+    }
+    const scale = Math.min(1.5, (w / 2 - 10) / dx, (h / 2 - 10) / dy);
+    this.hood.network.moveTo({ position: c, scale, animation: false });
   }
 
   fit() {
