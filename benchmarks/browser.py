@@ -462,14 +462,16 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
     drawn = page.evaluate("window.graphView.data.nodes.length")
     # the neighbourhood of a class near the root, then expand the classes in it by double-clicking them
     root = page.evaluate("""() => { const d = window.graphView.data, deg = {};
-        for (const e of d.edges) if (e.kind === 'subClassOf') deg[e.to] = (deg[e.to] || 0) + 1;
-        return Object.keys(deg).sort((a, b) => deg[b] - deg[a])[0]; }""")
+        const kind = new Map(d.nodes.map((n) => [n.id, n.kind]));
+        for (const e of d.edges) if ((e.kind === 'subClassOf' || e.kind === 'implicit') && kind.get(e.to) === 'class') deg[e.to] = (deg[e.to] || 0) + 1;
+        return Object.keys(deg).sort((a, b) => deg[b] - deg[a])[0]
+          || d.nodes.find((n) => n.kind === 'class').id; }""")
     page.evaluate("id => window.graphView.focus(id)", root)
     page.wait_for_function("id => window.graphView.focusedId() === id", arg=root)
     page.evaluate("""() => { window.lastUp = 0;
         window.addEventListener('pointerup', (e) => { window.lastUp = performance.now(); }, true); }""")
     box = page.get_by_test_id("graph").bounding_box()
-    times, added = [], []
+    times, added, failed = [], [], []
     tried = set()
     for _ in range(expansions):
         page.evaluate("window.graphView.fit()")
@@ -482,10 +484,17 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
         if target is None:
             break
         tried.add(target["id"])
+        # as a person would: zoomed in to the node (scale 1, in the middle), then the double-click on it
+        page.evaluate("id => window.graphView.network.moveTo({ position: window.graphView.network.getPositions([id])[id],"
+                      " scale: 1 })", target["id"])
         page.evaluate("window.graphView.metrics.expand = null")
-        page.mouse.dblclick(box["x"] + target["x"], box["y"] + target["y"])
-        page.wait_for_function("id => window.graphView.metrics.expand && window.graphView.metrics.expand.id === id",
-                               arg=target["id"], timeout=60_000)
+        page.mouse.dblclick(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        try:
+            page.wait_for_function("id => window.graphView.metrics.expand && window.graphView.metrics.expand.id === id",
+                                   arg=target["id"], timeout=30_000)
+        except Exception:
+            failed.append(target["id"])
+            continue
         e = page.evaluate("window.graphView.metrics.expand")
         times.append(e["at"] - page.evaluate("window.lastUp"))
         added.append(e["added"])
@@ -493,7 +502,7 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
         raise RuntimeError(f"the page reported errors: {errors}")
     context.close()
     return {"graph_s": graph_s, "wall": wall, "tree_s": tree_s, "stats": stats, "drawn": drawn, "expand": times,
-            "added": added, "mb": path.stat().st_size / 2**20}
+            "added": added, "failed": failed, "root": root, "mb": path.stat().st_size / 2**20}
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
