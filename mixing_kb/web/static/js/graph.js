@@ -269,6 +269,21 @@ export function layered(nodes, edges, focus) {
   const kindOrder = (id) => { const k = byId.get(id).kind; return k === 'class' || k === 'thing' ? 0 : k === 'expression' ? 1 : 2; };
   let above = 0; // how far up the rows above reach, and down the rows below
   let below = 0;
+  // the focus's siblings (children of its parents, in its own row): beside it, alternately left and right
+  const siblings = (rows.get(0) || []).filter((id) => id !== focus)
+    .sort((a, b) => String(byId.get(a).label).localeCompare(String(byId.get(b).label)));
+  const half = nodeWidth(byId.get(focus)) / 2 + GAP;
+  const reach = [half, half];
+  let line = 0;
+  siblings.forEach((id, i) => {
+    const w = nodeWidth(byId.get(id)) + GAP;
+    let side = i % 2;
+    if (reach[side] + w > ROW_WIDTH / 2) side = 1 - side;
+    if (reach[side] + w > ROW_WIDTH / 2) { line++; reach[0] = half; reach[1] = half; side = 0; }
+    positions[id] = { x: (side ? 1 : -1) * (reach[side] + w / 2), y: line * SUBROW };
+    reach[side] += w;
+  });
+  below = line * SUBROW;
   for (const r of order) {
     const ids = rows.get(r);
     const px = (id) => (pred.has(id) && positions[pred.get(id)] ? positions[pred.get(id)].x : 0);
@@ -602,6 +617,7 @@ export class GraphView {
   toggleSelected(expand) {
     const id = this.network && this.network.getSelectedNodes()[0];
     if (id === undefined || id === null) return Promise.resolve(false);
+    if (this.mode !== 'neighbourhood') return expand ? this.focus(id) : Promise.resolve(false); // from the map: its neighbourhood
     return this.toggle(id, expand);
   }
 
@@ -705,6 +721,11 @@ export class GraphView {
     }
     const scale = Math.min(1.5, (w / 2 - 10) / dx, (h / 2 - 10) / dy);
     this.hood.network.moveTo({ position: c, scale, animation: false });
+    // a one-sided neighbourhood (all below, say) would be drawn at half size around its focus: fit it instead
+    this.hood.network.fit({ animation: false });
+    if (this.hood.network.getScale() * 0.75 < scale || this.hood.network.getScale() > 1.5) {
+      this.hood.network.moveTo({ position: c, scale, animation: false });
+    }
   }
 
   fit() {
