@@ -17,7 +17,9 @@ const $ = (id) => document.getElementById(id);
 const graph = new GraphView($('graph'), {
   legend: $('legend'),
   status: $('graph-status'),
+  toolbar: $('graph-toolbar'),
   onSelect: (id) => focusClass(id, { from: 'graph' }),
+  onFocus: (id) => focusClass(id, { from: 'graph' }),
 });
 window.graphView = graph; // for the browser tests and the big-graph benchmark
 
@@ -140,7 +142,7 @@ async function loadGraph(id, { push = true } = {}) {
     const data = await api.get(`/api/ontologies/${enc(id)}/graph${views.length ? `?views=${views.join(',')}` : ''}`);
     graph.metrics.fetchMs = performance.now() - t0;
     state.ontology = id;
-    graph.load(data);
+    graph.load(data, { ontology: id, key: `${id}|${state.views.join(',')}` });
     queryBuilder.reset();
   } catch (err) {
     graph.setState('error');
@@ -164,8 +166,13 @@ $('views-toggle').addEventListener('click', () => {
   loadGraph(state.ontology);
 });
 
-$('export-png').addEventListener('click', () => graph.exportPNG(state.ontology));
-$('export-json').addEventListener('click', () => graph.exportJSON(state.ontology));
+// exports are named after the ontology's file, not the random id an upload gets
+const exportName = () => {
+  const record = switcher.ontologies.find((o) => o.id === state.ontology);
+  return record && record.name ? record.name.replace(/\.[^.]+$/, '') : state.ontology;
+};
+$('export-png').addEventListener('click', () => graph.exportPNG(exportName()));
+$('export-json').addEventListener('click', () => graph.exportJSON(exportName()));
 
 new SearchBox({
   input: $('search-input'),
