@@ -475,11 +475,38 @@ class GraphQuery(BaseModel):
                                    "neighbourhood); the class expressions drawn bring their own nodes.")
 
 
+SEARCH_KINDS = ("class", "property", "individual")
+
+
+def _kinds(value: Any) -> Any:
+    if not isinstance(value, str):
+        return value
+    kinds = tuple(k for k in value.split(",") if k) if value else SEARCH_KINDS
+    unknown = [k for k in kinds if k not in SEARCH_KINDS]
+    if unknown or not kinds:
+        raise PydanticCustomError("unknown_kind", "{sentence}", {
+            "sentence": f"Unknown kind {unknown[0] if unknown else value!r}; the kinds are {', '.join(SEARCH_KINDS)}."})
+    return kinds
+
+
 class SearchQuery(BaseModel):
     """The query string of a search."""
 
     q: str = Field("", max_length=MAX_QUERY_TEXT)
     limit: int = Field(20, ge=1, le=100)
+    kinds: Annotated[
+        tuple[str, ...],
+        BeforeValidator(_kinds),
+        WithJsonSchema({"type": "string", "pattern": "^(class|property|individual)(,(class|property|individual))*$"}),
+    ] = Field(SEARCH_KINDS, description="Comma-separated kinds of entity to search: class, property, individual "
+                                        "(all three by default).")
+
+
+class EntityQuery(BaseModel):
+    """The query string of an entity's details."""
+
+    id: str = Field(min_length=1, max_length=2000,
+                    description="A node id of the graph (an IRI, or an expression or value node's x:/v: id).")
 
 
 class SubjectsQuery(BaseModel):
@@ -578,10 +605,11 @@ class Brief(_Answer):
 
 
 class SearchHit(_Answer):
-    """A named class matching the search, with its parents and children."""
+    """A named class, property or individual matching the search; a class with its parents and children."""
 
     id: str
     label: str
+    kind: Literal["class", "property", "individual"]
     iri: str | None = None
     group: str | None = None
     score: float
@@ -595,6 +623,78 @@ class SearchResults(_Answer):
 
     query: str
     hits: list[SearchHit]
+
+
+class Axiom(_Answer):
+    """A class expression in Manchester syntax, with the id of the graph node drawing it, if one does."""
+
+    manchester: str
+    id: str | None = None
+
+
+class Annotation(_Answer):
+    """One annotation: its property, the property's name, the value (a literal's text or an IRI) and language."""
+
+    property: str
+    name: str
+    value: str
+    lang: str | None = None
+
+
+class Usage(_Answer):
+    """An axiom of another entity that mentions this one, in Manchester syntax."""
+
+    id: str | None = Field(description="The entity whose axiom it is; none for an axiom without a named subject.")
+    label: str
+    iri: str | None = None
+    axiom: str
+
+
+class Children(_Answer):
+    """The first direct subclasses (or subproperties) and how many there are."""
+
+    total: int = Field(ge=0)
+    items: list[Brief]
+
+
+class Fact(_Answer):
+    """A property assertion of an individual."""
+
+    property: Brief
+    value: str
+    id: str | None = None
+
+
+class PropertyDetails(_Answer):
+    """A property's kinds, domains, ranges, inverses and characteristics."""
+
+    kinds: list[str]
+    domain: list[str]
+    range: list[str]
+    inverse: list[Brief]
+    characteristics: list[str]
+
+
+class Entity(_Answer):
+    """The details of one node: annotations, hierarchy, axioms in Manchester syntax, where it is used."""
+
+    id: str
+    iri: str | None
+    label: str
+    kind: Literal["class", "thing", "expression", "value", "datatype", "property", "individual"]
+    manchester: str | None = Field(description="An expression or value node written in Manchester syntax.")
+    owner: Brief | None = Field(description="For an expression or value node, the class whose axiom holds it.")
+    annotations: list[Annotation]
+    parents: list[Brief] = Field(description="Named superclasses (of a property: superproperties).")
+    children: Children
+    equivalent: list[Axiom]
+    superclasses: list[Axiom] = Field(description="SubClass Of: named superclasses first, then expressions.")
+    used_in: list[Usage] = Field(description="At most 200 axioms of other entities that mention this one "
+                                             "(direct subclasses are listed as children instead).")
+    used_in_total: int = Field(ge=0)
+    types: list[Brief] = Field(description="An individual's named classes.")
+    facts: list[Fact] = Field(description="An individual's property assertions.")
+    property: PropertyDetails | None
 
 
 class Pick(_Answer):

@@ -7,7 +7,7 @@ from werkzeug.exceptions import RequestEntityTooLarge
 
 from ..core.cache import release_memory
 from ..core.errors import NotOwnerError, OntologyNotFoundError, RequestError, UploadTooLargeError
-from ..core.models import GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
+from ..core.models import EntityQuery, GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
 from ..core.ontologies.store import BUNDLED_ID
 from .inputs import body, query, size
 from .security import form_upload
@@ -125,7 +125,8 @@ def ontology_graph(ontology_id: str):
 @bp.get("/<ontology_id>/search")
 def ontology_search(ontology_id: str):
     asked = query(SearchQuery)
-    return jsonify({"query": asked.q, "hits": _explored(ontology_id).index.search(asked.q, limit=asked.limit)})
+    hits = _explored(ontology_id).index.search(asked.q, limit=asked.limit, kinds=asked.kinds)
+    return jsonify({"query": asked.q, "hits": hits})
 
 
 @bp.get("/<ontology_id>/query/subjects")
@@ -151,3 +152,11 @@ def query_objects(ontology_id: str):
 def query_views(ontology_id: str):
     triples = [t.model_dump() for t in body(QueryRequest).triples]
     return jsonify({"views": _explored(ontology_id).builder.views(triples)})
+
+
+@bp.get("/<ontology_id>/entity")
+def ontology_entity(ontology_id: str):
+    asked = query(EntityQuery)
+    explored = _explored(ontology_id)
+    details = explored.details(_store().ntriples_path(ontology_id))
+    return jsonify(details.entity(asked.id))

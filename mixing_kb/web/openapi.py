@@ -26,7 +26,7 @@ COMPONENTS: dict[str, type[BaseModel]] = {
     "InferRequest": m.InferenceRequest, "InferResponse": m.Inference, "Vocabulary": m.Vocabulary,
     "Ontology": m.Ontology, "OntologyList": m.OntologyList, "SparqlRequest": m.SparqlRequest,
     "SparqlResults": m.SparqlResults, "Error": m.ErrorBody, "Graph": m.Graph, "SearchResults": m.SearchResults,
-    "Subjects": m.Subjects, "Predicates": m.Predicates, "Objects": m.Objects, "QueryRequest": m.QueryRequest,
+    "Subjects": m.Subjects, "Entity": m.Entity, "Predicates": m.Predicates, "Objects": m.Objects, "QueryRequest": m.QueryRequest,
     "QueryViews": m.QueryViews, "SimulationRequest": m.SimulationRequest, "SimulationCreated": m.SimulationCreated,
     "Simulation": m.Simulation, "SimulationResult": m.SimulationResult,
 }
@@ -112,9 +112,19 @@ OPERATIONS = (
                           "classes its expressions name and those whose expressions name it, with those "
                           "expressions as AND/OR/NOT nodes and the edges between them."),
     Operation("/api/ontologies/{id}/search", "get", "search",
-              "Named classes matching q, best first (exact, prefix, word, then fuzzy), each with its parents and "
+              "Named classes, properties and individuals matching q (kinds= chooses which), best first (exact label, "
+              "local name or IRI, then prefix, word, then fuzzy), each with its kind; classes with their parents and "
               "children.", (200, "The hits.", m.SearchResults), query=m.SearchQuery, parameters=(ONTOLOGY_ID,),
               errors=(400, 404, 503)),
+    Operation("/api/ontologies/{id}/entity", "get", "entity",
+              "The details of one node, as Protégé describes a class: annotations, parents and children, equivalent "
+              "classes and superclasses in Manchester syntax, and the axioms of other entities that use it.",
+              (200, "The node's details.", m.Entity), query=m.EntityQuery, parameters=(ONTOLOGY_ID,),
+              errors=(400, 404, 503),
+              description="`id` is a node id of the graph: a class, property or individual IRI, or an expression "
+                          "or value node's id (x:/v:), whose answer gives its Manchester text and its owner, the "
+                          "class whose axiom holds it. Unknown ids answer 404. The first request for an ontology "
+                          "builds an index of its triples; later ones take milliseconds."),
     Operation("/api/ontologies/{id}/query/subjects", "get", "querySubjects",
               "Classes that have at least one outgoing edge, optionally filtered by a label prefix or word.",
               (200, "The subjects.", m.Subjects), query=m.SubjectsQuery, parameters=(ONTOLOGY_ID,),

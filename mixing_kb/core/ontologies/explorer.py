@@ -6,9 +6,11 @@ answers are parts built on demand from a compact index of its triples (see neigh
 
 from __future__ import annotations
 
+import threading
 import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import orjson
 
@@ -16,6 +18,7 @@ from ..admission import Admission
 from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
+from .entity import Details
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
 from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
@@ -47,6 +50,8 @@ class Explored:
     key: tuple = ()
     json: Cache | None = None  # the serialised whole graphs, shared by the explorer's ontologies
     _positions: dict[str, tuple[float, float]] | None = field(default=None, repr=False)
+    _details: Details | None = field(default=None, repr=False)
+    _details_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @property
     def partial(self) -> bool:
@@ -81,6 +86,13 @@ class Explored:
             assert self.graph is not None
             self._positions = radial_layout(self.graph)
         return self._positions
+
+    def details(self, ntriples: Path) -> Details:
+        """The entity details, built on first use from the ontology's N-Triples file."""
+        with self._details_lock:
+            if self._details is None:
+                self._details = Details(ntriples, self.index.graph)
+            return self._details
 
     @property
     def nbytes(self) -> int:
@@ -165,7 +177,7 @@ class Explorer:
             del triples
             classes = skeleton(index)
             hood = Neighbourhood(index, whole=classes)
-            return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)
+            return Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key, self._json)
         finally:
             release_memory()  # the parse and the build leave much garbage behind
 
