@@ -3,7 +3,7 @@ import { api, enc, upload } from './api.js';
 import { clearError, progress, showError } from './dom.js';
 import { GraphView } from './graph.js';
 import { SearchBox } from './search.js';
-import { renderDetails } from './details.js';
+import { clearDetails, renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
 import { SimulationPanel } from './simulation.js';
@@ -14,11 +14,15 @@ const $ = (id) => document.getElementById(id);
 const graph = new GraphView($('graph'), {
   legend: $('legend'),
   status: $('graph-status'),
-  onSelect: (id) => {
-    renderDetails(document.querySelector('[data-tab-body=details]'), graph, id, (nid) => graph.focus(nid));
-    selectTab('details');
-  },
+  onSelect: (id) => showDetails(id),
 });
+const detailsPanel = () => document.querySelector('[data-tab-body=details]');
+// a node the graph does not draw (a property, an individual) still shows its details
+const focusOrShow = (id) => { if (!graph.focus(id)) showDetails(id); };
+function showDetails(id) {
+  renderDetails(detailsPanel(), { ontology: state.ontology, id, onFocus: focusOrShow });
+  selectTab('details');
+}
 window.graphView = graph; // for the browser tests and the big-graph benchmark
 
 function selectTab(name) {
@@ -36,6 +40,7 @@ async function loadGraph(id) {
     const data = await api.get(`/api/ontologies/${enc(id)}/graph${views.length ? `?views=${views.join(',')}` : ''}`);
     graph.metrics.fetchMs = performance.now() - t0;
     state.ontology = id;
+    clearDetails(detailsPanel());
     graph.load(data);
     queryBuilder.reset();
   } catch (err) {
@@ -103,7 +108,7 @@ new SearchBox({
   button: $('search-button'),
   list: $('search-suggestions'),
   ontology: () => state.ontology,
-  onFocus: (hit) => { if (!graph.focus(hit.id)) showError('That class is not in the drawn graph.', ''); },
+  onFocus: (hit) => { if (hit.kind !== 'class' || !graph.focus(hit.id)) showDetails(hit.id); },
 });
 
 const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });

@@ -1,4 +1,5 @@
-// The class search bar: suggestions as you type (classes only), arrow keys, Enter to focus.
+// The search bar: classes, properties and individuals suggested as you type, each with its kind; arrow keys
+// highlight, Enter picks the highlighted hit or, with none, the first.
 import { api, enc } from './api.js';
 import { h } from './dom.js';
 
@@ -37,12 +38,14 @@ export class SearchBox {
   }
 
   render() {
-    this.active = this.hits.length ? 0 : -1;
+    this.active = -1; // nothing is highlighted until the arrow keys move: ArrowDown then Enter picks the first
+    this.input.removeAttribute('aria-activedescendant');
     this.list.replaceChildren(...this.hits.map((hit, i) => h('li', {
-      role: 'option', id: `suggestion-${i}`, 'data-id': hit.id, 'aria-selected': i === this.active ? 'true' : 'false',
+      role: 'option', id: `suggestion-${i}`, 'data-id': hit.id, 'data-kind': hit.kind, 'aria-selected': 'false',
       onmousedown: (e) => { e.preventDefault(); this.choose(i, true); },
-    }, h('span', {}, hit.label), h('small', {}, hit.parents.map((p) => p.label).join(', ')))));
-    if (!this.hits.length) this.list.append(h('li', { class: 'empty' }, 'No class matches.'));
+    }, h('span', { class: `kind kind-${hit.kind}`, 'data-testid': 'hit-kind' }, hit.kind),
+    h('span', { class: 'hit-label' }, hit.label), h('small', {}, (hit.parents || []).map((p) => p.label).join(', ')))));
+    if (!this.hits.length) this.list.append(h('li', { class: 'empty' }, 'Nothing matches.'));
     this.list.hidden = false;
     this.input.setAttribute('aria-expanded', 'true');
   }
@@ -57,7 +60,7 @@ export class SearchBox {
 
   key(e) {
     if (e.key === 'ArrowDown' && this.hits.length) { e.preventDefault(); this.highlight((this.active + 1) % this.hits.length); }
-    else if (e.key === 'ArrowUp' && this.hits.length) { e.preventDefault(); this.highlight((this.active - 1 + this.hits.length) % this.hits.length); }
+    else if (e.key === 'ArrowUp' && this.hits.length) { e.preventDefault(); this.highlight(this.active <= 0 ? this.hits.length - 1 : this.active - 1); }
     else if (e.key === 'Enter') { e.preventDefault(); this.choose(this.active >= 0 ? this.active : 0, true); }
     else if (e.key === 'Escape') { this.close(); }
   }
