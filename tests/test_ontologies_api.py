@@ -225,3 +225,63 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
     assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
     assert {"403", "404", "409", "507"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
     assert {"403", "507"} <= set(post["responses"])
+
+
+# ---- entity details and search kinds
+
+ENTITY_TTL = b"""@prefix : <http://example.org/e#> .
+@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+<http://example.org/e> a owl:Ontology .
+:A a owl:Class ; rdfs:label "A" . :B a owl:Class ; rdfs:label "B" .
+:p a owl:ObjectProperty . :q a owl:ObjectProperty .
+:B rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ;
+    owl:someValuesFrom [ a owl:Restriction ; owl:onProperty :q ; owl:allValuesFrom :A ] ] .
+:bob a owl:NamedIndividual , :A ; rdfs:label "bob" .
+"""
+
+
+def test_entity_answers_a_class_in_manchester_syntax(client, validate):
+    oid = upload(client, ENTITY_TTL, "e.ttl").get_json()["id"]
+    answer = client.get(f"/api/ontologies/{oid}/entity", query_string={"id": "http://example.org/e#B"})
+    assert answer.status_code == 200
+    body = answer.get_json()
+    validate(body, "Entity")
+    assert body["kind"] == "class" and body["label"] == "B"
+    assert [s["manchester"] for s in body["superclasses"]] == ["p some (q only A)"]
+    a = client.get(f"/api/ontologies/{oid}/entity", query_string={"id": "http://example.org/e#A"}).get_json()
+    assert [u["axiom"] for u in a["used_in"]] == ["B SubClassOf p some (q only A)", "bob Type A"]
+    # the filler's node in the graph is the nested restriction, written as what it is
+    graph = client.get(f"/api/ontologies/{oid}/graph").get_json()
+    expressions = [n["id"] for n in graph["nodes"] if n["kind"] == "expression"]
+    assert len(expressions) == 1
+    node = client.get(f"/api/ontologies/{oid}/entity", query_string={"id": expressions[0]}).get_json()
+    validate(node, "Entity")
+    assert node["kind"] == "expression" and node["manchester"] == "q only A"
+    assert node["owner"] == {"id": "http://example.org/e#B", "label": "B"}
+    assert body["superclasses"][0]["id"] == expressions[0]
+
+
+def test_entity_of_an_unknown_id_is_404_and_a_missing_id_400(client):
+    error = error_of(client.get("/api/ontologies/mixing/entity?id=http://example.org/nothing"), 404,
+                     "ontology_not_found")
+    assert error["id"] == "http://example.org/nothing"
+    error_of(client.get("/api/ontologies/mixing/entity?id=x:0000000000000000"), 404, "ontology_not_found")
+    assert error_of(client.get("/api/ontologies/mixing/entity"), 400, "invalid_request")["field"] == "id"
+    error_of(client.get("/api/ontologies/nope/entity?id=x"), 404, "ontology_not_found")
+
+
+def test_search_has_kinds_and_refuses_unknown_ones(client, validate):
+    body = client.get("/api/ontologies/mixing/search?q=has motion").get_json()
+    validate(body, "SearchResults")
+    assert body["hits"][0]["kind"] == "property" and body["hits"][0]["match"] == "exact"
+    classes = client.get("/api/ontologies/mixing/search?q=has motion&kinds=class").get_json()["hits"]
+    assert classes and {h["kind"] for h in classes} == {"class"}
+    assert error_of(client.get("/api/ontologies/mixing/search?q=x&kinds=class,colour"), 400,
+                    "invalid_request")["field"] == "kinds"
+
+
+def test_the_openapi_document_describes_entity(openapi):
+    entity = openapi["paths"]["/api/ontologies/{id}/entity"]["get"]
+    assert {"200", "400", "404"} <= set(entity["responses"])
+    assert any(p["name"] == "kinds" for p in openapi["paths"]["/api/ontologies/{id}/search"]["get"]["parameters"])

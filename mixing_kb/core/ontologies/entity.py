@@ -3,6 +3,7 @@ Manchester syntax, the axioms of other entities that use it; for an expression n
 
 from __future__ import annotations
 
+import re
 import threading
 from collections import OrderedDict
 from collections.abc import Iterable, Iterator
@@ -69,15 +70,33 @@ _KEPT = ox.NamedNode("urn:x-mixing-kb:literal")
 _SEP = "\x1f"
 
 
-def _keep(quads: Iterable[ox.Quad]) -> Iterator[ox.Quad]:
-    literal_type, kept = ox.Literal, _KEPT
-    for q in quads:
-        o = q.object
-        if type(o) is literal_type:
-            tail = "@" + o.language if o.language else o.datatype.value
-            yield ox.Quad(q.subject, q.predicate, literal_type(o.value + _SEP + tail, datatype=kept))
-        else:
-            yield q
+# A typed literal of N-Triples; quotes appear nowhere else in that syntax.
+_TYPED = re.compile(rb'"((?:[^"\\\n]|\\.)*)"\^\^<([^>\n]*)>')
+_CHUNK = 8 << 20
+
+
+def _kept(match: re.Match) -> bytes:
+    return b'"' + match[1] + b"\\u001F" + match[2] + b'"^^<' + _KEPT.value.encode() + b">"
+
+
+def _load(store: ox.Store, path: Path) -> None:
+    """The N-Triples file into the store, its typed literals kept as their text, a few MB at a time; parsed
+    apart from the store, whose own loading would rename the blank nodes at every call."""
+    with open(path, "rb") as f:
+        rest = b""
+        while True:
+            block = f.read(_CHUNK)
+            if not block:
+                break
+            block = rest + block
+            cut = block.rfind(b"\n") + 1
+            if cut == 0:
+                rest = block
+                continue
+            block, rest = block[:cut], block[cut:]
+            store.bulk_extend(ox.parse(_TYPED.sub(_kept, block), format=ox.RdfFormat.N_TRIPLES))
+        if rest.strip():
+            store.bulk_extend(ox.parse(_TYPED.sub(_kept, rest), format=ox.RdfFormat.N_TRIPLES))
 
 
 def _literal(text: str) -> ox.Literal:
@@ -184,7 +203,7 @@ class Details:
         self.graph = graph  # the whole graph, or the skeleton of a big ontology: labels and hierarchy
         self.path = Path(path)
         self.store = ox.Store()
-        self.store.bulk_extend(_keep(ox.parse(path=str(path), format=ox.RdfFormat.N_TRIPLES)))
+        _load(self.store, self.path)
         self._labeller = _Builder(())
         self._labels: dict[str, str] = {}
         self._traces: OrderedDict[str, _Tracer] = OrderedDict()
@@ -351,6 +370,9 @@ class Details:
         for s, p in self.into(iri):
             if s == iri and not _is_blank(s):
                 continue
+            if len(items) >= MAX_USED:  # the list is full: the rest are counted, not written
+                total += 0 if (s, p) in skip else 1
+                continue
             if not _is_blank(s):
                 if (s, p) in skip:
                     continue
@@ -375,6 +397,7 @@ class Details:
                         items.append({"id": None, "label": axiom, "iri": None, "axiom": axiom})
                     else:
                         items.append({"id": owner, "label": self.label(owner), "iri": owner, "axiom": axiom})
+        items.sort(key=lambda u: (u["label"].casefold(), u["axiom"]))
         return items, total
 
     def _anonymous_axiom(self, top: str) -> str | None:
