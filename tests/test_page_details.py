@@ -40,18 +40,17 @@ def open_graph(page):
     page.wait_for_selector(READY)
 
 
-def show(page, node_id: str):
+def show(page, node_id: str, heading: str):
     """Focus a node as the graph does when it is clicked; the details panel, once it shows that node."""
     page.evaluate("id => window.graphView.focus(id)", node_id)
-    details = page.locator(f"[data-testid=node-details][data-id='{node_id}']")
-    expect(details).to_be_visible()
+    details = page.get_by_test_id("node-details")
+    expect(details.locator("h2")).to_have_text(heading)
     return details
 
 
 def test_details_show_manchester_text_and_used_in_links_that_focus_their_class(page):
     open_graph(page)
-    details = show(page, f"{MIX}WhirlstormMotion")
-    expect(details.locator("h2")).to_have_text("whirlstorm motion")
+    details = show(page, f"{MIX}WhirlstormMotion", "whirlstorm motion")
     expect(page.get_by_test_id("node-iri")).to_have_text(f"{MIX}WhirlstormMotion")
     expect(page.get_by_test_id("node-parents")).to_have_text("mixing motion")
     expect(page.get_by_test_id("node-restrictions")).to_contain_text("radius_upper_bound_relative value 0.7")
@@ -70,7 +69,7 @@ def test_details_show_manchester_text_and_used_in_links_that_focus_their_class(p
 
 def test_an_expression_node_shows_its_text_and_its_owner(page):
     open_graph(page)
-    show(page, f"{MIX}WhirlstormThenHorizontal")
+    show(page, f"{MIX}WhirlstormThenHorizontal", "whirlstorm then horizontal")
     equivalent = page.get_by_test_id("node-equivalent")
     expect(equivalent).to_contain_text("motion and (hasMotion some ('whirlstorm motion' and")
     equivalent.get_by_role("link", name="show in graph").click()
@@ -90,7 +89,7 @@ def test_an_expression_node_shows_its_text_and_its_owner(page):
 
 def test_restriction_values_appear_once(page):
     open_graph(page)
-    show(page, f"{MIX}Whisk")
+    show(page, f"{MIX}Whisk", "whisk")
     restrictions = page.get_by_test_id("node-restrictions")
     expect(restrictions).to_contain_text("default_dimension_x value 0.11")
     text = page.get_by_test_id("details").inner_text()
@@ -99,7 +98,7 @@ def test_restriction_values_appear_once(page):
 
 def test_switching_the_ontology_clears_the_old_details(page):
     open_graph(page)
-    show(page, f"{MIX}Whisk")
+    show(page, f"{MIX}Whisk", "whisk")
     with page.expect_response(lambda r: r.url.endswith("/api/ontologies") and r.request.method == "POST"):
         page.get_by_test_id("upload").set_input_files(
             {"name": "kitchen-details.ttl", "mimeType": "text/turtle", "buffer": KITCHEN})
@@ -108,7 +107,7 @@ def test_switching_the_ontology_clears_the_old_details(page):
     expect(page.get_by_test_id("node-details")).to_have_count(0)
     expect(page.get_by_test_id("details-hint")).to_be_visible()
     # the new ontology's classes show their details
-    show(page, "http://example.org/kitchen-details#Ladle")
+    show(page, "http://example.org/kitchen-details#Ladle", "ladle")
     expect(page.get_by_test_id("node-parents")).to_have_text("utensil")
 
 
@@ -117,7 +116,7 @@ def test_axe_finds_no_wcag_violation_on_the_details_panel(axe_page, width):
     page = axe_page
     page.set_viewport_size({"width": width, "height": 900})
     open_graph(page)
-    show(page, f"{MIX}WhirlstormMotion")
+    show(page, f"{MIX}WhirlstormMotion", "whirlstorm motion")
     page.add_script_tag(path=str(AXE))
     result = page.evaluate("""() => axe.run(document.querySelector('[data-tab-body=details]'),
         { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'] } })""")
