@@ -208,6 +208,7 @@ class Details:
         self._labels: dict[str, str] = {}
         self._traces: OrderedDict[str, _Tracer] = OrderedDict()
         self._all: _Tracer | None = None
+        self._up: dict[str, str] | None = None
         self._lock = threading.Lock()
         self.write = Manchester(self.describe, self.name)
 
@@ -305,11 +306,32 @@ class Details:
                     setattr(self._all, name, type(getattr(self._all, name))())
             return self._all
 
+    def _graph_owner(self, node_id: str) -> str | None:
+        """The class an expression or value node hangs from in a whole graph, by its edges."""
+        with self._lock:
+            if self._up is None:
+                up: dict[str, str] = {}
+                for edge in self.graph.edges:
+                    if edge.target.startswith(("x:", "v:")):
+                        up.setdefault(edge.target, edge.source)
+                self._up = up
+        cur, seen = node_id, set()
+        while cur in self._up and cur not in seen:
+            seen.add(cur)
+            cur = self._up[cur]
+        return None if cur == node_id else cur
+
     def _expression(self, node_id: str) -> tuple[str, Any, bool] | None:
         """(owner class, blank node or value, is a value) of an expression or value node id."""
-        tracer = self._whole_trace()
-        owner = tracer.owner_of.get(node_id)
-        if owner is None:
+        if self.graph.edges:  # a whole graph: its edges lead to the owner, whose axioms alone are traced
+            owner = self._graph_owner(node_id)
+            if owner is None:
+                return None
+            tracer = self._owner_trace(owner)
+        else:
+            tracer = self._whole_trace()
+            owner = tracer.owner_of.get(node_id)
+        if owner is None or node_id not in tracer.owner_of:
             return None
         if node_id in tracer.blank_of:
             return owner, tracer.blank_of[node_id], False
