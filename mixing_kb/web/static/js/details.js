@@ -103,8 +103,9 @@ function view(data, ontology, onFocus) {
   const parents = data.parents;
   const out = [
     h('h2', {}, data.kind === 'expression' || data.kind === 'value' ? KINDS[data.kind] : data.label),
-    h('p', { class: 'kind', 'data-testid': 'node-kind' }, KINDS[data.kind] || data.kind),
   ];
+  const anonymousNode = data.kind === 'expression' || data.kind === 'value';
+  if (!anonymousNode) out.push(h('p', { class: 'kind', 'data-testid': 'node-kind' }, KINDS[data.kind] || data.kind));
   if (data.iri) {
     out.push(h('div', { class: 'iri-row' }, h('span', { class: 'iri', 'data-testid': 'node-iri' }, data.iri), copyButton(data.iri)));
   }
