@@ -56,7 +56,7 @@ def test_search_finds_a_class_by_its_label(client, validate, name):
     oid = _upload(client, name)
     graph = _graph(client, oid)
     cls = next(n for n in graph["nodes"] if n["kind"] == "class" and len(n["label"]) > 3)
-    body = client.get(f"/api/ontologies/{oid}/search", query_string={"q": cls["label"]}).get_json()
+    body = client.get(f"/api/ontologies/{oid}/search", query_string={"q": cls["label"], "kinds": "class"}).get_json()
     validate(body, "SearchResults")
     assert any(h["id"] == cls["id"] for h in body["hits"][:5])
     kinds = {n["id"]: n["kind"] for n in graph["nodes"]}

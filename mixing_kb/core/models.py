@@ -481,9 +481,9 @@ SEARCH_KINDS = ("class", "property", "individual")
 def _kinds(value: Any) -> Any:
     if not isinstance(value, str):
         return value
-    kinds = tuple(k for k in value.split(",") if k) if value else SEARCH_KINDS
+    kinds = tuple(value.split(",")) if value else SEARCH_KINDS  # "class,,property" is a typo
     unknown = [k for k in kinds if k not in SEARCH_KINDS]
-    if unknown or not kinds:
+    if unknown:
         raise PydanticCustomError("unknown_kind", "{sentence}", {
             "sentence": f"Unknown kind {unknown[0] if unknown else value!r}; the kinds are {', '.join(SEARCH_KINDS)}."})
     return kinds
@@ -497,9 +497,10 @@ class SearchQuery(BaseModel):
     kinds: Annotated[
         tuple[str, ...],
         BeforeValidator(_kinds),
-        WithJsonSchema({"type": "string", "pattern": "^(class|property|individual)(,(class|property|individual))*$"}),
+        WithJsonSchema({"type": "string",
+                        "pattern": "^((class|property|individual)(,(class|property|individual))*)?$"}),
     ] = Field(SEARCH_KINDS, description="Comma-separated kinds of entity to search: class, property, individual "
-                                        "(all three by default).")
+                                        "(empty or left out: all three).")
 
 
 class EntityQuery(BaseModel):

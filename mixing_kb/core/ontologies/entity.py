@@ -528,6 +528,10 @@ class Details:
         if node_id.startswith(("x:", "v:")):
             return self._expression_entity(node_id)
         iri = node_id[2:] if node_id.startswith("p:") else node_id
+        try:
+            ox.NamedNode(iri)
+        except ValueError:  # not an IRI at all: no entity has it
+            raise OntologyNotFoundError(f"The ontology has no entity {node_id!r}.", id=node_id) from None
         types = self.types(iri)
         kind = self.kind(iri, types)
         if kind is None:
