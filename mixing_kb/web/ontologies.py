@@ -7,7 +7,15 @@ from werkzeug.exceptions import RequestEntityTooLarge
 
 from ..core.cache import release_memory
 from ..core.errors import NotOwnerError, OntologyNotFoundError, RequestError, UploadTooLargeError
-from ..core.models import EntityQuery, GraphQuery, ObjectsQuery, PredicatesQuery, QueryRequest, SearchQuery, SubjectsQuery
+from ..core.models import (
+    EntityQuery,
+    GraphQuery,
+    ObjectsQuery,
+    PredicatesQuery,
+    QueryRequest,
+    SearchQuery,
+    SubjectsQuery,
+)
 from ..core.ontologies.store import BUNDLED_ID
 from .inputs import body, query, size
 from .security import form_upload

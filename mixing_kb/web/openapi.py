@@ -26,9 +26,9 @@ COMPONENTS: dict[str, type[BaseModel]] = {
     "InferRequest": m.InferenceRequest, "InferResponse": m.Inference, "Vocabulary": m.Vocabulary,
     "Ontology": m.Ontology, "OntologyList": m.OntologyList, "SparqlRequest": m.SparqlRequest,
     "SparqlResults": m.SparqlResults, "Error": m.ErrorBody, "Graph": m.Graph, "SearchResults": m.SearchResults,
-    "Subjects": m.Subjects, "Entity": m.Entity, "Predicates": m.Predicates, "Objects": m.Objects, "QueryRequest": m.QueryRequest,
+    "Subjects": m.Subjects, "Predicates": m.Predicates, "Objects": m.Objects, "QueryRequest": m.QueryRequest,
     "QueryViews": m.QueryViews, "SimulationRequest": m.SimulationRequest, "SimulationCreated": m.SimulationCreated,
-    "Simulation": m.Simulation, "SimulationResult": m.SimulationResult,
+    "Simulation": m.Simulation, "SimulationResult": m.SimulationResult, "Entity": m.Entity,
 }
 _NAMES = {model: name for name, model in COMPONENTS.items()}
 

@@ -15,6 +15,7 @@ import pyoxigraph as ox
 from ..errors import OntologyNotFoundError
 from ..namespaces import OWL, RDF, RDFS, SKOS, XSD, local_name
 from .graph import (
+    _OPAQUE,
     CLASS_TYPES,
     EQUIVALENT,
     IAO_DEFINITION,
@@ -27,7 +28,6 @@ from .graph import (
     THING,
     TYPE,
     OntologyGraph,
-    _OPAQUE,
     _Builder,
 )
 from .manchester import Manchester, literal
@@ -346,7 +346,9 @@ class Details:
 
     def _tops(self, blank: str) -> list[tuple[Any, str, str]]:
         """(subject, predicate, top blank node) of each axiom whose expression holds blank."""
-        found, seen, stack = [], set(), [blank]
+        found: list[tuple[Any, str, str]] = []
+        seen: set[str] = set()
+        stack = [blank]
         while stack and len(found) < MAX_USED:
             b = stack.pop()
             if b in seen or len(seen) > 10_000:
@@ -388,7 +390,9 @@ class Details:
     def used_in(self, iri: str, *, exclude: Iterable[tuple] = ()) -> tuple[list[dict], int]:
         """The axioms of other entities that mention iri, in Manchester syntax, and how many there are."""
         skip = set(exclude)
-        items, keys, total = [], set(), 0
+        items: list[dict[str, Any]] = []
+        keys: set[tuple] = set()
+        total = 0
         for s, p in self.into(iri):
             if s == iri and not _is_blank(s):
                 continue
@@ -464,7 +468,7 @@ class Details:
         return None
 
     def annotations(self, iri: str, kind: str) -> list[dict]:
-        rows = []
+        rows: list[dict[str, Any]] = []
         for p, o in self.out(iri):
             if p in KEYWORDS or _is_blank(o):
                 continue

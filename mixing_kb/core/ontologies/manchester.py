@@ -11,8 +11,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NamedTuple
 
-from ..namespaces import OWL, RDF, RDFS, XSD
-from ..namespaces import local_name
+from ..namespaces import OWL, RDF, RDFS, XSD, local_name
 
 __all__ = ["Literal", "Manchester", "manchester", "literal"]
 
@@ -120,7 +119,8 @@ class Manchester:
 
     def items(self, head: Any) -> list:
         """The members of an RDF list; stops at a cycle, a missing cell or a non-list tail."""
-        out, seen = [], set()
+        out: list = []
+        seen: set = set()
         while _is_blank(head) and head not in seen and len(out) < MAX_ITEMS:
             seen.add(head)
             cell = self.describe(head)

@@ -4,6 +4,7 @@ or IRI), then prefixes, words, then fuzzy matches."""
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Any
 
 import pyoxigraph as ox
 from rapidfuzz import fuzz, process
@@ -47,8 +48,8 @@ class ClassIndex:
 
     def hit(self, index: int, score: float, match: str) -> dict:
         node_id, kind = self.ids[index], self.kinds[index]
-        hit = {"id": node_id, "label": self.labels[index], "iri": self.iris[index] or None, "kind": kind,
-               "score": round(score, 1), "match": match}
+        hit: dict[str, Any] = {"id": node_id, "label": self.labels[index], "iri": self.iris[index] or None,
+                               "kind": kind, "score": round(score, 1), "match": match}
         if kind == "class":
             node = self.graph.nodes[node_id]
             hit["group"] = node.group
