@@ -39,8 +39,8 @@ async function loadGraph(id) {
     const views = state.views.filter((v) => v !== 'classes');
     const data = await api.get(`/api/ontologies/${enc(id)}/graph${views.length ? `?views=${views.join(',')}` : ''}`);
     graph.metrics.fetchMs = performance.now() - t0;
+    if (state.ontology !== id) clearDetails(detailsPanel());
     state.ontology = id;
-    clearDetails(detailsPanel());
     graph.load(data);
     queryBuilder.reset();
   } catch (err) {
