@@ -21,6 +21,7 @@ export class SearchBox {
     input.addEventListener('keydown', (e) => this.key(e));
     input.addEventListener('blur', () => setTimeout(() => this.close(), 150));
     button.addEventListener('click', () => this.choose(this.active >= 0 ? this.active : 0, true));
+    input.placeholder = 'Search classes, properties, individuals…';
   }
 
   async suggest() {
