@@ -163,6 +163,10 @@ def test_partial_mode_answers_as_the_whole_graph_does(store, whole):
     nested = [n["id"] for n in around["nodes"] if n["kind"] == "expression"]
     assert nested and part_details.entity(nested[0])["manchester"] == "grownOn only apple"
     assert part_details.entity(nested[0])["owner"]["id"] == EX + "B"
+    # asked first, before its class: found by tracing every expression of the file
+    _, fresh = _explored(store, TTL, "fresh.ttl", max_triples=5)
+    assert fresh.entity(nested[0])["owner"]["id"] == EX + "B"
+    assert fresh._all is not None
 
 
 def test_the_mixing_ontology(store):

@@ -329,7 +329,10 @@ class Details:
                 return None
             tracer = self._owner_trace(owner)
         else:
-            tracer = self._whole_trace()
+            # most often the class of the node was just asked about, and its axioms are traced already
+            with self._lock:
+                traced = next((t for t in reversed(self._traces.values()) if node_id in t.owner_of), None)
+            tracer = traced or self._whole_trace()
             owner = tracer.owner_of.get(node_id)
         if owner is None or node_id not in tracer.owner_of:
             return None
