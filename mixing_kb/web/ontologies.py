@@ -8,6 +8,7 @@ from werkzeug.exceptions import RequestEntityTooLarge
 from ..core.cache import release_memory
 from ..core.errors import NotOwnerError, OntologyNotFoundError, RequestError, UploadTooLargeError
 from ..core.models import (
+    EntityQuery,
     GraphQuery,
     ObjectsQuery,
     PredicatesQuery,
@@ -134,7 +135,8 @@ def ontology_graph(ontology_id: str):
 @bp.get("/<ontology_id>/search")
 def ontology_search(ontology_id: str):
     asked = query(SearchQuery)
-    return jsonify({"query": asked.q, "hits": _explored(ontology_id).index.search(asked.q, limit=asked.limit)})
+    hits = _explored(ontology_id).index.search(asked.q, limit=asked.limit, kinds=asked.kinds)
+    return jsonify({"query": asked.q, "hits": hits})
 
 
 @bp.get("/<ontology_id>/query/subjects")
@@ -171,3 +173,9 @@ def ontology_tree(ontology_id: str):
 @bp.get("/<ontology_id>/tree/paths")
 def ontology_tree_paths(ontology_id: str):
     return jsonify(_explored(ontology_id).hierarchy.paths(query(TreePathsQuery).iri))
+@bp.get("/<ontology_id>/entity")
+def ontology_entity(ontology_id: str):
+    asked = query(EntityQuery)
+    explored = _explored(ontology_id)
+    details = explored.details(_store().ntriples_path(ontology_id))
+    return jsonify(details.entity(asked.id))

@@ -10,6 +10,7 @@ import threading
 import time
 from contextlib import nullcontext
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import orjson
 
@@ -17,6 +18,7 @@ from ..admission import Admission
 from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
+from .entity import Details
 from .graph import OntologyGraph, build_graph
 from .hierarchy import Hierarchy
 from .layout import radial_layout
@@ -51,6 +53,8 @@ class Explored:
     _positions: dict[str, tuple[float, float]] | None = field(default=None, repr=False)
     _hierarchy: Hierarchy | None = field(default=None, repr=False)
     _hierarchy_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    _details: Details | None = field(default=None, repr=False)
+    _details_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @property
     def partial(self) -> bool:
@@ -97,6 +101,13 @@ class Explored:
             assert self.graph is not None
             self._positions = radial_layout(self.graph)
         return self._positions
+
+    def details(self, ntriples: Path) -> Details:
+        """The entity details, built on first use from the ontology's N-Triples file."""
+        with self._details_lock:
+            if self._details is None:
+                self._details = Details(ntriples, self.index.graph)
+            return self._details
 
     @property
     def nbytes(self) -> int:
@@ -181,7 +192,7 @@ class Explorer:
             del triples
             classes = skeleton(index)
             hood = Neighbourhood(index, whole=classes)
-            return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)
+            return Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key, self._json)
         finally:
             release_memory()  # the parse and the build leave much garbage behind
 

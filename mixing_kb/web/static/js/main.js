@@ -1,9 +1,9 @@
 // The page: ontology switcher and upload, graph, search, details, query builder, inference.
 import { api, enc } from './api.js';
-import { clearError, h, showError } from './dom.js';
+import { clearError, showError } from './dom.js';
 import { GraphView } from './graph.js';
 import { SearchBox } from './search.js';
-import { renderDetails } from './details.js';
+import { clearDetails, renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
 import { SimulationPanel } from './simulation.js';
@@ -55,12 +55,12 @@ function remember(push) {
 }
 
 function showDetails(id) {
-  renderDetails(detailsPanel(), graph, id, (nid) => focusClass(nid, { from: 'details' }));
+  renderDetails(detailsPanel(), { ontology: state.ontology, id, onFocus: (nid) => focusClass(nid, { from: 'details' }) });
   selectTab('details');
 }
 
 // from: where the focus came from (graph, tree, search, breadcrumbs, details, url); push: a new history entry
-function focusClass(id, { from = 'app', push = true } = {}) {
+function focusClass(id, { from = 'app', push = true, kind = null } = {}) {
   // the graph reports the focus it was given, at once or once drawn: that is no new focus
   if (focusing || !id || (from === 'graph' && id === state.focus)) return;
   focusing = true;
@@ -68,7 +68,7 @@ function focusClass(id, { from = 'app', push = true } = {}) {
     state.focus = id;
     if (from !== 'graph') graph.focus(id);
     showDetails(id);
-    if (isClass(id)) {
+    if (isClass(id, kind)) {
       if (from !== 'tree') tree.reveal(id);
       crumbs.show(state.ontology, id);
     } else {
@@ -82,8 +82,8 @@ function focusClass(id, { from = 'app', push = true } = {}) {
 }
 
 // expression and value nodes, individuals and properties have no place in the class tree
-function isClass(id) {
-  if (/^[xve]:/.test(id)) return false;
+function isClass(id, kind = null) {
+  if (/^[xve]:/.test(id) || (kind && kind !== 'class')) return false;
   const node = graph.nodes && graph.nodes.get(id);
   return !node || node.kind === 'class';
 }
@@ -92,7 +92,7 @@ function clearFocus() {
   state.focus = null;
   tree.clear();
   crumbs.clear();
-  detailsPanel().replaceChildren(h('p', { class: 'hint' }, 'Click a node or a class in the tree to see its details.'));
+  clearDetails(detailsPanel());
 }
 
 window.addEventListener('popstate', async (e) => {
@@ -179,7 +179,7 @@ new SearchBox({
   button: $('search-button'),
   list: $('search-suggestions'),
   ontology: () => state.ontology,
-  onFocus: (hit) => focusClass(hit.id, { from: 'search' }),
+  onFocus: (hit) => focusClass(hit.id, { from: 'search', kind: hit.kind }),
 });
 
 const queryBuilder = new QueryBuilderPanel($('qb'), { ontology: () => state.ontology, graph });
