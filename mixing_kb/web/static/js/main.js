@@ -66,7 +66,8 @@ function focusClass(id, { from = 'app', push = true, kind = null } = {}) {
   focusing = true;
   try {
     state.focus = id;
-    if (from !== 'graph') graph.focus(id);
+    // properties and individuals are not nodes of the class graph: their details alone
+    if (from !== 'graph' && (!kind || kind === 'class')) graph.focus(id);
     showDetails(id);
     if (isClass(id, kind)) {
       if (from !== 'tree') tree.reveal(id);
