@@ -71,13 +71,16 @@ def upload_ontology():
     # reading the multipart form is part of the expensive work, so it is admitted too
     with current_app.extensions["admission"]["upload"].admit():
         data, filename = _uploaded_file()
-        record = _store().add(data, filename=filename)
+        own = _own_ids()
+        record = _store().add(data, filename=filename, among=own)  # the same file again: its record
     if len(data) > 1 << 20:
         del data
         release_memory()  # the parse of a big file leaves much garbage behind
-    session[_OWN] = [*_own_ids(), record.id][-_OWN_MAX:]
+    again = record.id in own
+    if not again:
+        session[_OWN] = [*own, record.id][-_OWN_MAX:]
     response = jsonify(record.to_dict())
-    response.status_code = 201
+    response.status_code = 200 if again else 201
     response.headers["Location"] = url_for("ontologies.get_ontology", ontology_id=record.id)
     return response
 

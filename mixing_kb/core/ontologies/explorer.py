@@ -18,7 +18,7 @@ from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
 from .graph import OntologyGraph, build_graph
 from .layout import radial_layout
-from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
+from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, skeleton
 from .query_builder import QueryBuilder
 from .search import ClassIndex
 
@@ -152,10 +152,9 @@ class Explorer:
         try:
             if stats.get("triples", 0) <= self.max_triples:
                 triples = self.store.triples(ontology_id)
-                index = TripleIndex(triples)
             else:  # read as a stream: the triples of a big ontology are never all in memory at once
                 triples = None
-                index = TripleIndex.read(self.store.ntriples_path(ontology_id))
+            index = self.store.index(ontology_id)  # made at upload, when this worker took it
             if len(index) <= self.max_triples:
                 graph = build_graph(triples if triples is not None else self.store.triples(ontology_id),
                                     groups=groups)

@@ -81,6 +81,23 @@ SPECIAL_GROUPS = {
     "other": "Other classes",
 }
 MAX_GENERIC_GROUPS = 12
+# The labels of upper-ontology classes that OBO files refer to as roots without importing their labels.
+_OBO = "http://purl.obolibrary.org/obo/"
+UPPER_LABELS = {_OBO + k: v for k, v in {
+    "BFO_0000001": "entity", "BFO_0000002": "continuant", "BFO_0000003": "occurrent",
+    "BFO_0000004": "independent continuant", "BFO_0000006": "spatial region", "BFO_0000008": "temporal region",
+    "BFO_0000015": "process", "BFO_0000016": "disposition", "BFO_0000017": "realizable entity",
+    "BFO_0000019": "quality", "BFO_0000020": "specifically dependent continuant", "BFO_0000023": "role",
+    "BFO_0000024": "fiat object part", "BFO_0000027": "object aggregate", "BFO_0000029": "site",
+    "BFO_0000030": "object", "BFO_0000031": "generically dependent continuant", "BFO_0000034": "function",
+    "BFO_0000040": "material entity", "BFO_0000141": "immaterial entity", "BFO_0000144": "process profile",
+    "BFO_0000145": "relational quality", "BFO_0000182": "history",
+    "CHEBI_23367": "molecular entity", "CHEBI_24431": "chemical entity", "CHEBI_36342": "subatomic particle",
+    "CHEBI_50906": "role", "PR_000000001": "protein", "NCBITaxon_1": "root", "NCBITaxon_131567": "cellular organisms",
+    "UBERON_0001062": "anatomical entity", "PATO_0000001": "quality", "IAO_0000030": "information content entity",
+    "ENVO_01000254": "environmental system", "OBI_0000011": "planned process", "UO_0000000": "unit",
+}.items()}
+MAX_LABEL = 60  # characters of a nested restriction's text shown on its node; the title has all of it
 
 
 _OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
@@ -273,6 +290,26 @@ class _Builder:
                         return lit.value
                 return pool[0].value
         return _local(iri)
+
+    def group_label(self, iri: str, members: Iterable[str] = ()) -> str:
+        """A readable name for the group under a top class, even when the file does not label that class."""
+        if iri in self.labels or iri in self.pref:
+            return self.label(iri)
+        known = UPPER_LABELS.get(iri)
+        if known:
+            return known
+        local = _local(iri)
+        # an imported root the file only refers to: named by the nearest labelled classes under it
+        level, seen = [iri], {iri}
+        for _ in range(6):
+            level = [c for p in level for c in self.g.children.get(p, ()) if c not in seen and not seen.add(c)]
+            named = sorted({self.label(c) for c in level if c in self.labels or c in self.pref}, key=str.casefold)
+            if named:
+                return f"{local} ({named[0]}{', …' if len(named) > 1 else ''})"
+            if not level or len(seen) > 10_000:
+                break
+        named = sorted({self.label(c) for c in members if c in self.labels or c in self.pref}, key=str.casefold)
+        return f"{local} ({named[0]}{', …' if len(named) > 1 else ''})" if named else local
 
     def property_label(self, iri: str) -> str:
         """A property's local name (hasMotion), or its label where the name is an opaque id (RO_0002162)."""
@@ -521,8 +558,10 @@ class _Builder:
         nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
         var = "?x_" + nid[2:10]
         if nid not in self.g.nodes:
-            # A restriction whose filler is itself a restriction: shown as an AND of that one restriction.
-            self.g.nodes[nid] = Node(nid, "AND", "expression", "expression", None, f"AND\n{canon}", var)
+            # A restriction whose filler is itself a restriction: a node named as that restriction.
+            text = canon[1:-1] if canon.startswith("(") and canon.endswith(")") else canon
+            label = text if len(text) <= MAX_LABEL else text[:MAX_LABEL - 1] + "…"
+            self.g.nodes[nid] = Node(nid, label, "expression", "expression", None, text, var)
             self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
             self.restriction(self.g.nodes[nid], "filler", filler, depth + 1)
         return self.g.nodes[nid]
@@ -656,7 +695,12 @@ class _Builder:
             names = {t: f"top:{_hash(t)}" for t in biggest}
             for node in classes:
                 node.group = names.get(top_of[node.id], "other")
-            g.groups = {names[t]: {"label": self.label(t), "iri": t, "classes": tops[t]} for t in biggest}
+            members = defaultdict(list)
+            for node_id, top in top_of.items():
+                if top in names:
+                    members[top].append(node_id)
+            g.groups = {names[t]: {"label": self.group_label(t, members[t]), "iri": t, "classes": tops[t]}
+                        for t in biggest}
         used = {n.group for n in g.nodes.values()}
         for name, text in SPECIAL_GROUPS.items():
             if name in used and name not in g.groups:

@@ -47,7 +47,10 @@ BYTES_PER_LITERAL = 120
 _HIERARCHY = (SUBCLASS, EQUIVALENT)
 _BATCH = 2000  # classes whose parts are built at once when looking for the owners of expressions
 _ON_PROPERTY = OWL + "onProperty"
-_CLASS_FILLERS = (FIRST, OWL + "someValuesFrom", OWL + "allValuesFrom", OWL + "onClass", OWL + "complementOf")
+_CLASS_FILLERS = (OWL + "someValuesFrom", OWL + "allValuesFrom", OWL + "onClass", OWL + "complementOf")
+_INTERSECTION, _UNION = OWL + "intersectionOf", OWL + "unionOf"
+_ON_DATA_RANGE = OWL + "onDataRange"
+_DATA_PROPERTY = OWL + "DatatypeProperty"
 _DATATYPES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
 _NOT_NODES = {OWL + "onProperty", TYPE, REST}  # objects of these are properties, types, rdf:nil: never nodes
 
@@ -154,15 +157,30 @@ class TripleIndex:
                 + BYTES_PER_LITERAL * literals + self._literal_chars)
 
     def _classes(self) -> np.ndarray:
-        """Ids of the named classes: declared, or named on either side of subClassOf/equivalentClass."""
-        p, s, o, blank = self.p, self.s, self.o, self.blank
+        """Ids of the named classes, by the one definition the whole app counts with (docs/api.md):
+        an IRI declared owl:Class or rdfs:Class, named on either side of rdfs:subClassOf or
+        owl:equivalentClass, or named as a class in a class expression (a member of an
+        intersection or union, a complement, the filler of an object restriction); never
+        owl:Thing or owl:Nothing, datatypes, properties, or the members of owl:oneOf."""
+        p, s, o, blank, pred = self.p, self.s, self.o, self.blank, self._pred
         types = [self.named[t] for t in CLASS_TYPES if t in self.named]
-        declared = s[(p == self._pred[TYPE]) & np.isin(o, types)]
-        hier = (p == self._pred[SUBCLASS]) | (p == self._pred[EQUIVALENT])
+        declared = s[(p == pred[TYPE]) & np.isin(o, types)]
+        hier = (p == pred[SUBCLASS]) | (p == pred[EQUIVALENT])
         owners, targets = hier & ~blank[s], hier & ~blank[o]  # a subject with only expressions is a class too
-        # classes named only inside class expressions are class nodes too; datatypes are not
-        used = np.isin(p, [self._pred[q] for q in _CLASS_FILLERS]) & blank[s] & ~blank[o]
-        fillers = np.unique(o[used])
+        # the cells of intersection and union lists, followed along rdf:rest
+        cells = np.unique(o[((p == pred[_INTERSECTION]) | (p == pred[_UNION])) & blank[s] & blank[o]])
+        frontier, rest = cells, p == pred[REST]
+        while len(frontier):
+            frontier = np.setdiff1d(o[rest & np.isin(s, frontier) & blank[o]], cells)
+            cells = np.union1d(cells, frontier)
+        members = o[(p == pred[FIRST]) & np.isin(s, cells) & ~blank[o]]
+        # the restrictions on a data property, or on an inverse (which the graph leaves out), have no class
+        data_props = s[(p == pred[TYPE]) & (o == self.named.get(_DATA_PROPERTY, -1))]
+        on = p == pred[_ON_PROPERTY]
+        odd = s[on & (blank[o] | np.isin(o, data_props))]
+        odd = np.union1d(odd, s[p == pred[_ON_DATA_RANGE]])
+        filled = np.isin(p, [pred[q] for q in _CLASS_FILLERS]) & blank[s] & ~blank[o] & ~np.isin(s, odd)
+        fillers = np.unique(np.concatenate([members, o[filled]]))
         fillers = fillers[[not str(self.terms[f]).startswith(_DATATYPES) for f in fillers]]
         ids = np.unique(np.concatenate([declared, s[owners], o[targets], fillers]))
         ids = ids[~blank[ids]]

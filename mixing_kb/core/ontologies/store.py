@@ -33,6 +33,7 @@ from ..files import TEMPORARY_PREFIX, atomic_folder, storage_errors, sync_folder
 from ..knowledge.base import DEFAULT_ONTOLOGY
 from ..namespaces import OWL, RDF, RDFS, SWRL, XSD
 from .loading import Loaded, check_readable, load_bytes
+from .neighbourhood import TripleIndex
 
 __all__ = ["OntologyStore", "Record"]
 
@@ -54,6 +55,7 @@ _KINDS = {
     "annotation_properties": {OWL + "AnnotationProperty"},
 }
 _VOCABULARIES = (OWL, RDF, RDFS, XSD, SWRL)
+_META_VERSION = 2  # the bundled ontology's cached meta.json is rebuilt when its counts were made another way
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,7 @@ class Record:
     ontology_iri: str | None = None
     imports: tuple[str, ...] = ()
     stats: dict[str, int] = field(default_factory=dict, hash=False)
+    sha256: str | None = None  # of the bytes as uploaded, to find the same file uploaded again
 
     def to_dict(self) -> dict:
         return {
@@ -84,7 +87,7 @@ class Record:
         return cls(
             id=meta["id"], name=meta["name"], format=meta["format"], created=meta["created"],
             ontology_iri=meta.get("ontology_iri"), imports=tuple(meta.get("imports", ())),
-            stats=dict(meta.get("stats", {})),
+            stats=dict(meta.get("stats", {})), sha256=meta.get("source_sha256"),
         )
 
 
@@ -106,6 +109,10 @@ class OntologyStore:
         # the triples of an ontology bigger than the budget are read again rather than kept
         self._cache: Cache[str, tuple[ox.Triple, ...]] = Cache(
             cache_size, maxweight=cache_bytes, weigh=lambda triples: 280 * len(triples), keep_oversized=False
+        )
+        # the index made at upload, to count classes, is the one the graph endpoints need next
+        self._indexes: Cache[str, TripleIndex] = Cache(
+            cache_size, maxweight=cache_bytes, weigh=lambda index: index.nbytes, keep_oversized=False
         )
         self._lock = threading.Lock()
         self._bundled_record: Record | None = None
@@ -160,6 +167,17 @@ class OntologyStore:
         self._cache.put(key, triples)
         return list(triples)
 
+    def index(self, id: str) -> TripleIndex:
+        """The TripleIndex of the ontology: the one made when it was added, or read again from its data.nt."""
+        key = f"{id}@{self.get(id).created}"
+        hit = self._indexes.get(key)
+        if hit is not None:
+            return hit
+        cached = self._cache.get(key)
+        index = TripleIndex(cached) if cached is not None else TripleIndex.read(self.ntriples_path(id))
+        self._indexes.put(key, index)
+        return index
+
     def ntriples_path(self, id: str) -> Path:
         """The N-Triples file of the ontology, for engines that load files."""
         if id == BUNDLED_ID:
@@ -180,17 +198,27 @@ class OntologyStore:
 
     # ---- writing
 
-    def add(self, data: bytes, *, filename: str | None = None) -> Record:
-        """Parse and keep an upload under a new id; the loading module's errors for bad input."""
+    def add(self, data: bytes, *, filename: str | None = None, among: Iterable[str] = ()) -> Record:
+        """Parse and keep an upload under a new id; the loading module's errors for bad input.
+
+        When the same bytes were uploaded before under one of the ids among, that record is
+        returned instead, and nothing is added.
+        """
+        digest = hashlib.sha256(data).hexdigest()
+        for record in self.list(among)[1:]:
+            if record.sha256 == digest:
+                return record
         loaded = load_bytes(data, filename=filename)
+        index = TripleIndex(loaded.triples)
         while True:
             id = secrets.token_urlsafe(16)
             if not (self.root / id).exists():
                 break
-        meta = _meta(id, _display_name(filename), loaded, _now())
+        meta = _meta(id, _display_name(filename), loaded, _now(), index) | {"source_sha256": digest}
         self._write_folder(id, {"source": data}, loaded.triples, meta)
         record = Record._from_meta(meta)
         self._cache.put(f"{id}@{record.created}", tuple(loaded.triples))  # its graph is asked for next
+        self._indexes.put(f"{id}@{record.created}", index)
         return record
 
     def delete(self, id: str) -> None:
@@ -207,6 +235,7 @@ class OntologyStore:
         sync_folder(self.root)
         shutil.rmtree(doomed, ignore_errors=True)
         self._cache.discard(lambda key: key.startswith(id + "@"))
+        self._indexes.discard(lambda key: key.startswith(id + "@"))
 
     # ---- inside
 
@@ -228,13 +257,15 @@ class OntologyStore:
         folder = self.root / BUNDLED_ID
         try:
             meta = json.loads((folder / "meta.json").read_text(encoding="utf-8"))
-            fresh = meta.get("source_sha256") == digest and (folder / "data.nt").is_file()
+            fresh = (meta.get("source_sha256") == digest and meta.get("version") == _META_VERSION
+                     and (folder / "data.nt").is_file())
         except (FileNotFoundError, ValueError):
             fresh = False
         if not fresh:
             loaded = load_bytes(source, filename=self.bundled.name)
             created = _iso(datetime.fromtimestamp(info.st_mtime, UTC))
-            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created) | {"source_sha256": digest}
+            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created, TripleIndex(loaded.triples)) | {
+                "source_sha256": digest, "version": _META_VERSION}
             with storage_errors():
                 folder.mkdir(exist_ok=True)
             _write_ntriples(folder / "data.nt", loaded.triples)
@@ -274,30 +305,30 @@ def _display_name(filename: str | None) -> str:
     return name if name and name not in {".", ".."} else "ontology"
 
 
-def _stats(triples: Iterable[ox.Triple]) -> dict[str, int]:
-    """Counts of triples and of named classes, individuals and properties by kind."""
+def _stats(index: TripleIndex) -> dict[str, int]:
+    """Counts of triples, of named classes (as TripleIndex.classes defines them), individuals and properties."""
+    p, subjects, objects, terms = index.p, index.s, index.o, index.terms
+    rows = (p == index._pred[RDF + "type"]) & ~index.blank[subjects]
     named: dict[str, set[str]] = {kind: set() for kind in _KINDS}
     typed: set[str] = set()
-    count = 0
-    for t in triples:
-        count += 1
-        if t.predicate != _RDF_TYPE:
+    for s_id, o_id in zip(subjects[rows].tolist(), objects[rows].tolist(), strict=True):
+        kind_of = terms[o_id]
+        if not isinstance(kind_of, str):
             continue
-        if not isinstance(t.subject, ox.NamedNode) or not isinstance(t.object, ox.NamedNode):
-            continue
-        kind_of = t.object.value
         for kind, types in _KINDS.items():
             if kind_of in types:
-                named[kind].add(t.subject.value)
+                named[kind].add(terms[s_id])
                 break
         else:
             if not kind_of.startswith(_VOCABULARIES):
-                typed.add(t.subject.value)  # an instance of a class of the ontology: an individual
+                typed.add(terms[s_id])  # an instance of a class of the ontology: an individual
     named["individuals"] |= typed - set().union(*(v for k, v in named.items() if k != "individuals"))
-    return {"triples": count, **{kind: len(iris) for kind, iris in named.items()}}
+    counts = {kind: len(iris) for kind, iris in named.items()}
+    counts["classes"] = len(index.classes)
+    return {"triples": index.triples, **counts}
 
 
-def _meta(id: str, name: str, loaded: Loaded, created: str) -> dict:
+def _meta(id: str, name: str, loaded: Loaded, created: str, index: TripleIndex) -> dict:
     return {
         "id": id,
         "name": name,
@@ -305,7 +336,7 @@ def _meta(id: str, name: str, loaded: Loaded, created: str) -> dict:
         "created": created,
         "ontology_iri": loaded.ontology_iri,
         "imports": list(loaded.imports),
-        "stats": _stats(loaded.triples),
+        "stats": _stats(index),
     }
 
 
