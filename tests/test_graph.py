@@ -168,7 +168,7 @@ def test_every_restriction_kind_becomes_a_labelled_edge():
     labels = {e.label for e in graph.edges if e.source == "http://x.org/o#A"}
     assert {"p some", "p only", "p value", "d value 3", "p min 1", "p max 2", "p Self", "d some"} <= labels
     ops = {n.label for n in graph.nodes.values() if n.kind == "expression"}
-    assert {"OR", "NOT", "AND"} <= ops and any(label.startswith("{") for label in ops)
+    assert {"OR", "NOT", "p some B"} <= ops and any(label.startswith("{") for label in ops)
     check_invariants(triples)
 
 

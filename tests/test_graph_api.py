@@ -46,7 +46,8 @@ def test_graph_of_every_real_ontology(client, validate, name):
     validate(graph, "Graph")
     _check(graph)
     assert graph["stats"]["classes"] > 10
-    again = _graph(client, _upload(client, name))
+    other = client.application.test_client()  # another session: its upload of the same file is its own
+    again = _graph(other, _upload(other, name))
     assert {n["id"] for n in again["nodes"]} == {n["id"] for n in graph["nodes"]}, "ids are stable across loads"
     assert {e["id"] for e in again["edges"]} == {e["id"] for e in graph["edges"]}
 

@@ -148,20 +148,14 @@ class Explorer:
 
     def _explore(self, ontology_id: str, key: tuple, record) -> Explored:
         groups = "mixing" if ontology_id == "mixing" else None
-        stats = getattr(record, "stats", None) or {}
         try:
-            if stats.get("triples", 0) <= self.max_triples:
-                triples = self.store.triples(ontology_id)
-            else:  # read as a stream: the triples of a big ontology are never all in memory at once
-                triples = None
-            index = self.store.index(ontology_id)  # made at upload, when this worker took it
+            # made at upload when this worker took it, else read as a stream (the store keeps the triples
+            # of small ontologies, and never holds all of a big one's at once)
+            index = self.store.index(ontology_id)
             if len(index) <= self.max_triples:
-                graph = build_graph(triples if triples is not None else self.store.triples(ontology_id),
-                                    groups=groups)
-                del triples
+                graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
                 return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
                                 key, self._json)
-            del triples
             classes = skeleton(index)
             hood = Neighbourhood(index, whole=classes)
             return Explored(None, ClassIndex(classes), PartQueryBuilder(hood, classes), hood, key, self._json)

@@ -25,6 +25,7 @@ SUBCLASS, LABEL, COMMENT = RDFS + "subClassOf", RDFS + "label", RDFS + "comment"
 EQUIVALENT = OWL + "equivalentClass"
 THING, NOTHING = OWL + "Thing", OWL + "Nothing"
 PREF_LABEL = SKOS + "prefLabel"
+DATATYPE_PREFIXES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
 SUBPROPERTY = RDFS + "subPropertyOf"
 _ONTOLOGY = OWL + "Ontology"
 CLASS_TYPES = {OWL + "Class", RDFS + "Class"}
@@ -201,7 +202,10 @@ class _Builder:
         self.subprops: list[tuple[str, str]] = []
         self.ontology_iris: list[str] = []
         self.count = 0
-        self._index(triples)
+        if hasattr(triples, "terms"):  # a TripleIndex (neighbourhood.py): its integer rows, not the triples
+            self._index_rows(triples)
+        else:
+            self._index(triples)
         self.g = OntologyGraph()
         self.edge_ids: set[str] = set()
 
@@ -275,6 +279,52 @@ class _Builder:
             elif p == SUBPROPERTY and o_kind is named:
                 subprop_append((s, o))
         self.count = count
+
+    def _index_rows(self, index) -> None:
+        """The same indexes from a TripleIndex's rows, which hold only the triples the graph uses."""
+        terms, names, ids = index.terms, index.predicates, index._pred
+        t_type, t_sub, t_eq, t_label, t_pref, t_comment, t_def, t_subprop = (
+            ids[p] for p in (TYPE, SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY))
+        expression = frozenset(ids[p] for p in EXPRESSION_PREDICATES)
+        types, blanks, labels, prefs, comments = self.types, self.blank, self.labels, self.pref, self.comments
+        sub_append, eq_append, subprop_append = self.sub.append, self.eq.append, self.subprops.append
+        keys = ["_:b%d" % i if v is None else v for i, v in enumerate(terms)]  # noqa: UP031 - a hot loop
+        for s_id, p, o_id in zip(index._s_list, index._p_list, index._o_list, strict=True):
+            s = terms[s_id]
+            o = keys[o_id]
+            if s is None:
+                if p in expression:
+                    props = blanks.get(keys[s_id])
+                    if props is None:
+                        props = blanks[keys[s_id]] = {}
+                    values = props.get(names[p])
+                    if values is None:
+                        props[names[p]] = [o]
+                    else:
+                        values.append(o)
+            elif p == t_type:
+                if type(o) is str and terms[o_id] is not None:
+                    known = types.get(s)
+                    if known is None:
+                        types[s] = {o}
+                    else:
+                        known.add(o)
+                    if o == _ONTOLOGY:
+                        self.ontology_iris.append(s)
+            elif p == t_sub:
+                sub_append((s, o))
+            elif p == t_eq:
+                eq_append((s, o))
+            elif type(o) is not str:
+                if p == t_label:
+                    labels[s].append(o)
+                elif p == t_pref:
+                    prefs[s].append(o)
+                elif p == t_comment or (p == t_def and s not in comments):
+                    comments[s] = o.value
+            elif p == t_subprop and terms[o_id] is not None:
+                subprop_append((s, o))
+        self.count = index.triples
 
     # ------------------------------------------------------------------ labels
 
@@ -353,7 +403,7 @@ class _Builder:
         """A named filler: a class, a datatype (data restrictions) or an individual (hasValue)."""
         if iri in self.g.nodes:
             return self.g.nodes[iri]
-        if data or iri.startswith(XSD) or iri == RDFS + "Literal":
+        if data or iri.startswith(DATATYPE_PREFIXES):
             if iri in self.labels:
                 label = self.label(iri)
             else:

@@ -9,7 +9,7 @@ from collections import defaultdict
 
 from .graph import THING, OntologyGraph
 
-__all__ = ["radial_layout"]
+__all__ = ["radial_layout", "focus_layout"]
 
 RING = 220.0  # distance between depth rings, in vis-network's pixels at zoom 1
 LEAF_GAP = 46.0  # arc length given to each leaf on the outer ring
@@ -104,3 +104,95 @@ def radial_layout(graph: OntologyGraph) -> dict[str, tuple[float, float]]:
     for i, node_id in enumerate(pending):
         pos[node_id] = (-ring + 30.0 * (i % 40), -ring - 30.0 * (i // 40))
     return {k: (round(x, 1), round(y, 1)) for k, (x, y) in pos.items()}
+
+
+ROW = 160.0  # vertical distance between the rows of a neighbourhood
+GAP = 150.0  # horizontal distance between the classes of one row
+PER_ROW = 8  # classes in one row before the next row starts, so that a hub's children stay on screen
+
+
+def focus_layout(graph: OntologyGraph, focus: str) -> dict[str, tuple[float, float]]:
+    """(x, y) for every node of a neighbourhood: the focus at the centre, its superclasses in rows
+    above, its subclasses in rows below, the other classes on both sides, expressions and values
+    beside their owners."""
+    nodes = graph.nodes
+    pos: dict[str, tuple[float, float]] = {}
+    if focus not in nodes:
+        return radial_layout(graph)
+    pos[focus] = (0.0, 0.0)
+    placed = {focus}
+
+    def rows(levels: list[list[str]], sign: float) -> None:
+        y = 0.0
+        for level in levels:
+            level = sorted((n for n in level if n not in placed), key=lambda n: nodes[n].label.casefold())
+            for start in range(0, len(level), PER_ROW):
+                chunk = level[start:start + PER_ROW]
+                y += sign * ROW
+                width = (len(chunk) - 1) * GAP
+                for i, node_id in enumerate(chunk):
+                    pos[node_id] = (i * GAP - width / 2, y)
+                    placed.add(node_id)
+
+    rows(_levels(focus, graph.parents, nodes), -1.0)
+    rows(_levels(focus, graph.children, nodes), 1.0)
+    # the rest of the classes: those the focus's expressions name, those whose expressions name it, and
+    # the kin of its kin, in columns on the left and the right
+    rest = sorted((n for n, node in nodes.items() if n not in placed and node.kind in ("class", "thing")),
+                  key=lambda n: nodes[n].label.casefold())
+    side = 2.5 * GAP + GAP * max(0, min(PER_ROW, len(graph.children.get(focus, ()))) - 4) / 2
+    for i, node_id in enumerate(rest):
+        column, row = divmod(i // 2, PER_ROW)
+        x = (side + column * GAP) * (1 if i % 2 == 0 else -1)
+        pos[node_id] = (x, (row - (min(PER_ROW, (len(rest) + 1) // 2) - 1) / 2) * ROW * 0.6)
+        placed.add(node_id)
+    _satellites(graph, pos)
+    return {k: (round(x, 1), round(y, 1)) for k, (x, y) in pos.items()}
+
+
+def _levels(start: str, links: dict[str, list[str]], nodes: dict) -> list[list[str]]:
+    """The nodes one, two, … steps from start along links (parents or children), each once."""
+    seen, level, out = {start}, [start], []
+    while level:
+        nxt = []
+        for cur in level:
+            for other in links.get(cur, ()):
+                if other not in seen and other in nodes:
+                    seen.add(other)
+                    nxt.append(other)
+        if nxt:
+            out.append(nxt)
+        level = nxt
+    return out
+
+
+def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]]) -> None:
+    """Expressions, values and datatypes fanned out beside their first owner, away from the centre."""
+    nodes = graph.nodes
+    owner_of: dict[str, str] = {}
+    for edge in graph.edges:
+        if edge.target not in owner_of and edge.target not in pos and nodes[edge.target].kind not in ("class", "thing"):
+            owner_of[edge.target] = edge.source
+    around: dict[str, int] = defaultdict(int)
+    pending = [n for n in nodes if n not in pos]
+    for _ in range(8):  # satellites of satellites, a few levels deep
+        rest = []
+        for node_id in pending:
+            owner = owner_of.get(node_id)
+            if owner is None or owner not in pos:
+                rest.append(node_id)
+                continue
+            ox, oy = pos[owner]
+            k = around[owner]
+            around[owner] += 1
+            if ox or oy:  # away from the centre, fanned
+                angle = math.atan2(oy, ox) + (k - 1.5) * 0.5
+            else:  # the focus's own: all around it
+                angle = k * 2 * math.pi / 7 + math.pi / 14
+            dist = SATELLITE * (1 + k // 7)
+            pos[node_id] = (ox + dist * math.cos(angle), oy + dist * math.sin(angle))
+        pending = rest
+        if not pending:
+            break
+    for i, node_id in enumerate(pending):
+        pos[node_id] = (-GAP * 2 + 30.0 * (i % 40), ROW * 3 + 30.0 * (i // 40))

@@ -35,6 +35,8 @@ from __future__ import annotations
 import os
 import re
 import xml.parsers.expat
+from array import array
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from itertools import islice
 from pathlib import PurePosixPath
@@ -48,8 +50,9 @@ from lxml import etree
 from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError, UploadTooLargeError
 from ..models import FORMATS
 from ..namespaces import OWL, RDF, XSD
+from .graph import _RELEVANT
 
-__all__ = ["Loaded", "load_bytes", "FORMATS", "detect_format", "check_readable"]
+__all__ = ["Loaded", "Columns", "load_bytes", "read_columns", "FORMATS", "detect_format", "check_readable"]
 
 # Deeper nesting makes py-horned-owl overflow its stack (a crash, not an error) and pyoxigraph's
 # RDF/XML and JSON-LD parsers slow down with the square of the depth; real ontologies stay far below.
@@ -113,9 +116,6 @@ _EXTENSIONS = {
     ".obo": ("obo",),
 }
 
-_RDF_TYPE = ox.NamedNode(RDF + "type")
-_OWL_ONTOLOGY = ox.NamedNode(OWL + "Ontology")
-_OWL_IMPORTS = ox.NamedNode(OWL + "imports")
 
 _HEAD = 16 * 1024
 _BOM = b"\xef\xbb\xbf"
@@ -128,6 +128,19 @@ _MAGIC = {
 }
 
 
+@dataclass
+class Columns:
+    """The triples the graph uses, as integer columns in the file's order, made in the same pass as the read."""
+
+    terms: list  # id -> IRI (str), Literal, or None for a blank node
+    named: dict[str, int]
+    s: array
+    p: array
+    o: array
+    triples: int  # all the triples read, those the graph does not use too
+    literal_chars: int
+
+
 @dataclass(frozen=True)
 class Loaded:
     """An ontology file read into RDF triples, with what it says about itself."""
@@ -137,6 +150,7 @@ class Loaded:
     ontology_iri: str | None = None
     imports: list[str] = field(default_factory=list)
     prefixes: dict[str, str] = field(default_factory=dict)
+    columns: Columns | None = field(default=None, repr=False, compare=False)
 
 
 def detect_format(data: bytes, *, filename: str | None = None) -> str:
@@ -164,18 +178,20 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
             raise _out_of_memory(candidates[0], exc) from None
     errors: list[OntologyParseError] = []
     for fmt in candidates:
+        # Only a file that names rdf:langString can hold one without a language; most never do.
+        lang_strings = fmt in _HORNED or b"langString" in data
         try:
-            triples, prefixes = _parse(fmt, data)
+            read, prefixes = _parse(fmt, data, lang_strings)
         except OntologyParseError as exc:
             errors.append(exc)
             continue
         except MemoryError as exc:
             raise _out_of_memory(fmt, exc) from None
-        if not triples:
+        if not read.triples:
             raise OntologyParseError(
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
             )
-        depth = _blank_depth(triples)
+        depth = _blank_depth(read.chains)
         if depth > MAX_NESTING:
             # flat syntaxes (N-Triples, Turtle's _:b labels) nest without brackets; the graph recurses
             raise UnsafeInputError(
@@ -183,8 +199,7 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
                 f"than {MAX_NESTING}; such nesting is refused, as reading the expressions would recurse that deep.",
                 format=fmt, reason="nesting", limit_depth=MAX_NESTING,
             )
-        # Only a file that names rdf:langString can hold one without a language; most never do.
-        return _loaded(fmt, triples, prefixes, lang_strings=fmt in _HORNED or b"langString" in data)
+        return Loaded(fmt, read.triples, read.ontology_iri, list(dict.fromkeys(read.imports)), prefixes, read.columns)
     first = errors[0]
     message = first.message
     if len(candidates) > 1:
@@ -855,7 +870,7 @@ def _manchester_depth(data: bytes) -> int:
 # ---- parsing
 
 
-def _parse(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
+def _parse(fmt: str, data: bytes, lang_strings: bool = True) -> tuple[_Read, dict[str, str]]:
     """The triples and prefixes of the file read as fmt; OntologyParseError when it does not parse."""
     if fmt in _HORNED:
         return _parse_owl(fmt, data)
@@ -864,9 +879,9 @@ def _parse(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
     parser = ox.parse(input=data, format=_RDF_FORMATS[fmt], base_iri=BASE_IRI)
     try:
         if fmt == "n3":  # N3 formulas are quoted, not asserted
-            triples = [q.triple for q in parser if q.graph_name == ox.DefaultGraph()]
+            read = _read((q.triple for q in parser if q.graph_name == ox.DefaultGraph()), lang_strings=lang_strings)
         else:
-            triples = [q.triple for q in parser]
+            read = _read((q.triple for q in parser), lang_strings=lang_strings)
     except SyntaxError as exc:
         message = re.sub(r"\s*\(line \d+\)$", "", str(exc))
         if "LoadDocumentCallback" in message or "remote context" in message:
@@ -882,7 +897,7 @@ def _parse(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
     except (ValueError, OSError) as exc:
         raise OntologyParseError(f"The {FORMATS[fmt]} file does not parse: {exc}.", format=fmt) from None
     prefixes = dict(parser.prefixes) if fmt != "rdfxml" else _xml_prefixes(data)
-    return triples, prefixes
+    return read, prefixes
 
 
 def _xml_prefixes(data: bytes) -> dict[str, str]:
@@ -891,7 +906,7 @@ def _xml_prefixes(data: bytes) -> dict[str, str]:
     return {m.group(1) or "": m.group(2) for m in re.finditer(r"""xmlns(?::([\w.-]+))?\s*=\s*["']([^"']*)["']""", head)}
 
 
-def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
+def _parse_owl(fmt: str, data: bytes) -> tuple[_Read, dict[str, str]]:
     """An OWL/XML, functional, Manchester or OBO file read by py-horned-owl, turned into RDF triples."""
     if fmt == "ofn":
         depth = _bracket_depth(data, b"()")
@@ -919,12 +934,13 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[list[ox.Triple], dict[str, str]]:
             raise
         raise _horned_error(fmt, exc, len(data)) from None
     try:
-        triples = [q.triple for q in ox.parse(input=rdf.encode("utf-8"), format=ox.RdfFormat.RDF_XML)]
+        read = _read((q.triple for q in ox.parse(input=rdf.encode("utf-8"), format=ox.RdfFormat.RDF_XML)),
+                     lang_strings=True)
     except SyntaxError as exc:
         raise OntologyParseError(
             f"The {FORMATS[fmt]} file was read, but its RDF translation does not parse: {exc}.", format=fmt
         ) from None
-    return triples, prefixes
+    return read, prefixes
 
 
 # py-horned-owl reads what follows this comment in a Manchester file as functional-syntax axioms
@@ -1007,21 +1023,121 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
 
 
-_RDF_REST = ox.NamedNode(RDF + "rest")
+_RDF_REST = RDF + "rest"
+_LANG_STRING = ox.NamedNode(RDF + "langString")
+# the predicates of the graph's triples, numbered once: every Columns shares the numbering
+PREDICATES = sorted(_RELEVANT)
+_PREDICATE_IDS = {p: i for i, p in enumerate(PREDICATES)}
+_TYPE_ID = _PREDICATE_IDS[RDF + "type"]
+_ONTOLOGY_IRI = OWL + "Ontology"
+_IMPORTS_IRI = OWL + "imports"
 
 
-def _blank_depth(triples: list[ox.Triple]) -> int:
-    """The longest chain of blank nodes, a level per link but rdf:rest (a list's members share its level)."""
-    children: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]] = {}
+@dataclass
+class _Read:
+    triples: list[ox.Triple]
+    chains: dict[str, list[tuple[str, int]]]  # blank node -> the blank nodes it links to, with the level each adds
+    ontology_iri: str | None
+    imports: list[str]
+    columns: Columns
+
+
+def read_columns(triples: Iterable[ox.Triple]) -> Columns:
+    """The Columns of triples read elsewhere (such as a stored N-Triples copy), keeping none of them."""
+    return _read(triples, keep=False).columns
+
+
+def _read(triples: Iterable[ox.Triple], *, lang_strings: bool = False, keep: bool = True) -> _Read:
+    """The one pass over a file's triples: duplicates dropped, rdf:langString literals without a language
+    made plain strings, the links between blank nodes kept for the nesting check, the ontology header
+    read, and the triples the graph uses numbered into Columns."""
+    # The hot loop, once per triple of the file: inlined, with locals, plain dicts and arrays.
+    seen: dict[ox.Triple, None] = {}
+    chains: dict[str, list[tuple[str, int]]] = {}
+    terms: list = []
+    named: dict[str, int] = {}
+    blanks: dict[str, int] = {}
+    s_col, p_col, o_col = array("i"), array("h"), array("i")
+    s_add, p_add, o_add, t_add = s_col.append, p_col.append, o_col.append, terms.append
+    kind_named, kind_blank, kind_literal, make_triple = ox.NamedNode, ox.BlankNode, ox.Literal, ox.Triple
+    preds, type_id, lang_string, rest = _PREDICATE_IDS, _TYPE_ID, _LANG_STRING, _RDF_REST
+    ontology_iri = None
+    imports: list[str] = []
+    count = literal_chars = 0
     for t in triples:
-        if type(t.subject) is ox.BlankNode and type(t.object) is ox.BlankNode:
-            children.setdefault(t.subject, []).append((t.object, int(t.predicate != _RDF_REST)))
-    done: dict[ox.BlankNode, int] = {}
-    for root in children:
+        o = t.object
+        o_kind = type(o)
+        if o_kind is kind_literal and lang_strings and o.language is None and o.datatype == lang_string:
+            # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
+            # refuse them, so the stored copy could not be read back
+            o = kind_literal(o.value)
+            t = make_triple(t.subject, t.predicate, o)
+        if keep:
+            if t in seen:
+                continue
+            seen[t] = None
+        count += 1
+        s = t.subject
+        s_kind = type(s)
+        p = t.predicate.value
+        if s_kind is kind_blank and o_kind is kind_blank and keep:
+            link = chains.get(s.value)
+            if link is None:
+                chains[s.value] = [(o.value, p != rest)]
+            else:
+                link.append((o.value, p != rest))
+        p_id = preds.get(p)
+        if p_id is None:
+            if p == _IMPORTS_IRI and o_kind is kind_named:
+                imports.append(o.value)
+            continue
+        if s_kind is kind_named:
+            v = s.value
+            i = named.get(v)
+            if i is None:
+                i = named[v] = len(terms)
+                t_add(v)
+            if p_id == type_id and ontology_iri is None and o_kind is kind_named and o.value == _ONTOLOGY_IRI:
+                ontology_iri = v
+        elif s_kind is kind_blank:
+            v = s.value
+            i = blanks.get(v)
+            if i is None:
+                i = blanks[v] = len(terms)
+                t_add(None)
+        else:
+            continue
+        s_add(i)
+        p_add(p_id)
+        if o_kind is kind_named:
+            v = o.value
+            i = named.get(v)
+            if i is None:
+                i = named[v] = len(terms)
+                t_add(v)
+        elif o_kind is kind_blank:
+            v = o.value
+            i = blanks.get(v)
+            if i is None:
+                i = blanks[v] = len(terms)
+                t_add(None)
+        else:
+            i = len(terms)
+            t_add(o)
+            literal_chars += len(o.value)
+        o_add(i)
+    columns = Columns(terms, named, s_col, p_col, o_col, count, literal_chars)
+    return _Read(list(seen), chains, ontology_iri, imports, columns)
+
+
+def _blank_depth(chains: dict[str, list[tuple[str, int]]]) -> int:
+    """The longest chain of blank nodes, a level per link but rdf:rest (a list's members share its level)."""
+    done: dict[str, int] = {}
+    for root in chains:
         if root in done:
             continue
         best = {root: 0}
-        stack = [(root, iter(children[root]), 0)]  # without recursion: the chains may be as long as the file
+        stack = [(root, iter(chains[root]), 0)]  # without recursion: the chains may be as long as the file
         while stack:
             node, todo, step = stack[-1]
             for child, link in todo:
@@ -1029,7 +1145,7 @@ def _blank_depth(triples: list[ox.Triple]) -> int:
                     best[node] = max(best[node], done[child] + link)
                 elif child not in best:  # a child still on the stack closes a cycle, which adds nothing
                     best[child] = 0
-                    stack.append((child, iter(children.get(child, ())), link))
+                    stack.append((child, iter(chains.get(child, ())), link))
                     break
             else:
                 stack.pop()
@@ -1038,36 +1154,3 @@ def _blank_depth(triples: list[ox.Triple]) -> int:
                     parent = stack[-1][0]
                     best[parent] = max(best[parent], done[node] + step)
     return max(done.values(), default=0)
-
-
-_LANG_STRING = ox.NamedNode(RDF + "langString")
-
-
-def _plain_lang_strings(triples: list[ox.Triple]) -> list[ox.Triple]:
-    """rdf:langString literals without a language tag (OWL API writes them) as plain strings.
-
-    The RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL refuse them, so the
-    stored copy could not be read back.
-    """
-    out = triples
-    for i, t in enumerate(triples):
-        o = t.object
-        if type(o) is ox.Literal and o.language is None and o.datatype == _LANG_STRING:
-            if out is triples:
-                out = list(triples)
-            out[i] = ox.Triple(t.subject, t.predicate, ox.Literal(o.value))
-    return out
-
-
-def _loaded(fmt: str, triples: list[ox.Triple], prefixes: dict[str, str], *, lang_strings: bool = True) -> Loaded:
-    """The Loaded record, with duplicates dropped and the ontology header read."""
-    triples = list(dict.fromkeys(_plain_lang_strings(triples) if lang_strings else triples))
-    ontology_iri = None
-    imports: list[str] = []
-    for t in triples:
-        if (ontology_iri is None and t.predicate == _RDF_TYPE and t.object == _OWL_ONTOLOGY
-                and isinstance(t.subject, ox.NamedNode)):
-            ontology_iri = t.subject.value
-        elif t.predicate == _OWL_IMPORTS and isinstance(t.object, ox.NamedNode):
-            imports.append(t.object.value)
-    return Loaded(fmt, triples, ontology_iri, list(dict.fromkeys(imports)), prefixes)

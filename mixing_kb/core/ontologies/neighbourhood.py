@@ -17,6 +17,7 @@ from ..namespaces import OWL, RDF, RDFS, XSD
 from .graph import (
     _RELEVANT,
     CLASS_TYPES,
+    DATATYPE_PREFIXES as _DATATYPES,
     EQUIVALENT,
     FIRST,
     LABEL,
@@ -31,7 +32,8 @@ from .graph import (
     OntologyGraph,
     _Builder,
 )
-from .layout import radial_layout
+from .layout import focus_layout, radial_layout
+from .loading import _PREDICATE_IDS, Columns, read_columns
 from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes
 
 __all__ = ["TripleIndex", "Neighbourhood", "PartQueryBuilder", "skeleton", "DEFAULT_LIMIT"]
@@ -51,67 +53,18 @@ _CLASS_FILLERS = (OWL + "someValuesFrom", OWL + "allValuesFrom", OWL + "onClass"
 _INTERSECTION, _UNION = OWL + "intersectionOf", OWL + "unionOf"
 _ON_DATA_RANGE = OWL + "onDataRange"
 _DATA_PROPERTY = OWL + "DatatypeProperty"
-_DATATYPES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
 _NOT_NODES = {OWL + "onProperty", TYPE, REST}  # objects of these are properties, types, rdf:nil: never nodes
 
 
 class TripleIndex:
     """The triples that matter for the graph, as integer columns sorted by subject and by object."""
 
-    def __init__(self, triples: Iterable[ox.Triple]) -> None:
-        terms: list[Any] = []  # id -> IRI (str), Literal, or None for a blank node
-        named: dict[str, int] = {}
-        blanks: dict[str, int] = {}
-        preds: dict[str, int] = {p: i for i, p in enumerate(sorted(_RELEVANT))}
-        s_col, p_col, o_col = array("i"), array("h"), array("i")
-        s_add, p_add, o_add, t_add = s_col.append, p_col.append, o_col.append, terms.append
-        kind_named, kind_blank = ox.NamedNode, ox.BlankNode
-        relevant = _RELEVANT
-        count = literal_chars = 0
-        # The hot loop, once per triple: inlined, with plain dicts and arrays rather than lists of ints.
-        for t in triples:
-            count += 1
-            p = t.predicate.value
-            if p not in relevant:
-                continue
-            term: Any = t.subject
-            kind = type(term)
-            if kind is kind_named:
-                v = term.value
-                i = named.get(v)
-                if i is None:
-                    i = named[v] = len(terms)
-                    t_add(v)
-            elif kind is kind_blank:
-                v = term.value
-                i = blanks.get(v)
-                if i is None:
-                    i = blanks[v] = len(terms)
-                    t_add(None)
-            else:
-                continue
-            s_add(i)
-            p_add(preds[p])
-            term = t.object
-            kind = type(term)
-            if kind is kind_named:
-                v = term.value
-                i = named.get(v)
-                if i is None:
-                    i = named[v] = len(terms)
-                    t_add(v)
-            elif kind is kind_blank:
-                v = term.value
-                i = blanks.get(v)
-                if i is None:
-                    i = blanks[v] = len(terms)
-                    t_add(None)
-            else:
-                i = len(terms)
-                t_add(term)
-                literal_chars += len(term.value)
-            o_add(i)
-        blanks.clear()
+    def __init__(self, triples: Iterable[ox.Triple] | Columns) -> None:
+        """The index of triples, or of the Columns load_bytes made while reading them."""
+        columns = triples if isinstance(triples, Columns) else read_columns(triples)
+        terms, named, preds = columns.terms, columns.named, _PREDICATE_IDS
+        s_col, p_col, o_col = columns.s, columns.p, columns.o
+        count, literal_chars = columns.triples, columns.literal_chars
         self.triples = count
         self._literal_chars = literal_chars
         self.terms = terms
@@ -354,7 +307,8 @@ class Neighbourhood:
 
     def _answer(self, graph: OntologyGraph, *, over: int, **extra) -> dict:
         data = graph.to_vis()
-        positions = radial_layout(graph)
+        focus = extra.get("focus")
+        positions = focus_layout(graph, focus) if focus else radial_layout(graph)
         for node in data["nodes"]:
             xy = positions.get(node["id"])
             if xy is not None:
@@ -433,7 +387,26 @@ class Neighbourhood:
                     members[n] = level
                     nxt.append(n)
             frontier = nxt
+        # the paths up to the root, however far: the superclasses of the superclasses, above the focus
+        up, seen = [focus], {focus}
+        while up:
+            nxt = []
+            for c in up:
+                for sup in index.named_supers(c):
+                    if sup in seen or not index.is_class(sup):
+                        continue
+                    seen.add(sup)
+                    if sup not in members:
+                        if len(members) >= limit:
+                            missed.add(sup)
+                            continue
+                        members[sup] = depth + 1  # not walked into: only the path
+                    nxt.append(sup)
+            up = nxt
         draw = {o: w for o, w in draw.items() if o in members}
+        for m, d in members.items():  # the classes at the edge bring their expressions too: a leaf's parent its own
+            if d <= depth and index.is_class(m):
+                draw.setdefault(m, None)
         explored = {m for m, d in members.items() if d < depth}
         graph = self._build(members, draw, explored)
         return self._answer(graph, over=len(missed - set(members)), focus=iri, depth=depth)

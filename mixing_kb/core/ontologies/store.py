@@ -205,11 +205,15 @@ class OntologyStore:
         returned instead, and nothing is added.
         """
         digest = hashlib.sha256(data).hexdigest()
-        for record in self.list(among)[1:]:
-            if record.sha256 == digest:
+        for known in dict.fromkeys(among):
+            try:
+                record = self.get(known) if known != BUNDLED_ID else None
+            except OntologyNotFoundError:
+                continue
+            if record is not None and record.sha256 == digest:
                 return record
         loaded = load_bytes(data, filename=filename)
-        index = TripleIndex(loaded.triples)
+        index = TripleIndex(loaded.columns if loaded.columns is not None else loaded.triples)
         while True:
             id = secrets.token_urlsafe(16)
             if not (self.root / id).exists():
@@ -264,7 +268,7 @@ class OntologyStore:
         if not fresh:
             loaded = load_bytes(source, filename=self.bundled.name)
             created = _iso(datetime.fromtimestamp(info.st_mtime, UTC))
-            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created, TripleIndex(loaded.triples)) | {
+            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created, TripleIndex(loaded.columns or loaded.triples)) | {
                 "source_sha256": digest, "version": _META_VERSION}
             with storage_errors():
                 folder.mkdir(exist_ok=True)
