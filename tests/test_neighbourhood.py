@@ -64,18 +64,43 @@ def _mentions(rdf: rdflib.Graph, top: BNode, cls: URIRef) -> bool:
     return cls in _closure(rdf, top)[0]
 
 
-def _expected_depth_1(rdf: rdflib.Graph, cls: URIRef) -> set[str]:
-    supers = {o for p in HIERARCHY for o in rdf.objects(cls, p) if isinstance(o, URIRef) and o != cls}
-    subs = {s for p in HIERARCHY for s in rdf.subjects(p, cls) if isinstance(s, URIRef) and s != cls}
-    named = {cls} | supers | subs
+def _own_named(rdf: rdflib.Graph, cls: URIRef) -> set[URIRef]:
+    """The named terms that the class expressions of cls show."""
+    named: set[URIRef] = set()
     for p in HIERARCHY:
         for top in rdf.objects(cls, p):
             if isinstance(top, BNode):
                 named |= _closure(rdf, top)[0]
+    return named
+
+
+def _ancestors(rdf: rdflib.Graph, cls: URIRef) -> set[URIRef]:
+    out, stack = set(), [cls]
+    while stack:
+        for o in rdf.objects(stack.pop(), RDFS.subClassOf):
+            if isinstance(o, URIRef) and o not in out and o != cls and str(o) != THING:
+                out.add(o)
+                stack.append(o)
+    return out
+
+
+def _expected_depth_1(rdf: rdflib.Graph, cls: URIRef) -> set[str]:
+    """Within one hop: the superclasses, subclasses, the classes its expressions name and the classes
+    whose expressions name it (with those expressions); the expressions of the classes one hop away
+    (but of those that name it, only the one that does); and the path up to the root."""
+    supers = {o for p in HIERARCHY for o in rdf.objects(cls, p) if isinstance(o, URIRef) and o != cls}
+    subs = {s for p in HIERARCHY for s in rdf.subjects(p, cls) if isinstance(s, URIRef) and s != cls}
+    own = _own_named(rdf, cls)
+    named = {cls} | supers | subs | own
+    users = set()
     for s, p, top in rdf:
         if p in HIERARCHY and isinstance(s, URIRef) and isinstance(top, BNode) and s != cls \
                 and _mentions(rdf, top, cls):
+            users.add(s)
             named |= {s} | _closure(rdf, top)[0]
+    for m in (supers | subs | own) - users:
+        named |= _own_named(rdf, m)
+    named |= _ancestors(rdf, cls)
     if not any(isinstance(o, URIRef) and o != cls for o in rdf.objects(cls, RDFS.subClassOf)):
         named.add(URIRef(THING))  # a class without a named superclass hangs from Thing
     return {str(n) for n in named}
@@ -144,10 +169,15 @@ def test_the_limit_keeps_the_focus_and_counts_the_rest(food_cutting):
     rdf, _, hood = food_cutting
     cls = URIRef(SOMA + "Cutting")
     part = hood.around(str(cls), depth=1, limit=1)
-    neighbours = _expected_depth_1(rdf, cls) - {str(cls), THING}
     own = {str(n) for p in HIERARCHY for top in rdf.objects(cls, p) if isinstance(top, BNode)
            for n in _closure(rdf, top)[0]}
-    assert part["left_out"]["over_limit"] == len(neighbours)
+    supers = {o for p in HIERARCHY for o in rdf.objects(cls, p) if isinstance(o, URIRef) and o != cls}
+    subs = {s for p in HIERARCHY for s in rdf.subjects(p, cls) if isinstance(s, URIRef) and s != cls}
+    users = {s for s, p, top in rdf if p in HIERARCHY and isinstance(s, URIRef) and isinstance(top, BNode)
+             and s != cls and _mentions(rdf, top, cls)}
+    # the classes one hop away and the path up to the root, but the classes they bring
+    neighbours = {str(n) for n in supers | subs | users | _ancestors(rdf, cls)} | own
+    assert part["left_out"]["over_limit"] == len(neighbours - {str(cls), THING})
     assert CUT + "Carving" not in _named_ids(part)  # a subclass: kept out by the limit
     assert own <= _named_ids(part)  # the focus's own expressions are drawn whole
 

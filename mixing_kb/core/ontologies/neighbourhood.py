@@ -398,9 +398,9 @@ class Neighbourhood:
                     seen.add(sup)
                     if sup not in members:
                         if len(members) >= limit:
-                            missed.add(sup)
-                            continue
-                        members[sup] = depth + 1  # not walked into: only the path
+                            missed.add(sup)  # counted, and the path above it too
+                        else:
+                            members[sup] = depth + 1  # not walked into: only the path
                     nxt.append(sup)
             up = nxt
         draw = {o: w for o, w in draw.items() if o in members}
