@@ -1,21 +1,35 @@
-"""Load + compact graph: the project beside a plain rdflib baseline, on real and generated ontologies.
+"""Upload + whole graph: the project beside the way a plain rdflib tool builds the same compact graph,
+on real and generated ontologies; and the first view and the neighbourhoods of a 100,000-class one.
 
-The project: detect the syntax, check it is safe, parse (pyoxigraph, py-horned-owl for OWL syntaxes),
-build the compact graph and serialise its vis-network JSON. The baseline: rdflib's default
-in-memory parse, then one walk of the triples into nodes (classes) and edges (subClassOf,
-equivalentClass). Each measurement is a fresh process that first reads the small mixing ontology
-the same way (start-up costs are not counted), then loads the file --repeat times (3) and reports
-the median run; the peak memory (max RSS) is that process's own. The 535k-triple case runs once.
+The project: what the app does for a new upload (OntologyStore.add: detect the syntax, check it is
+safe, parse, index, write the stored copy; then Explorer.get and the whole graph's vis-network JSON,
+laid out). The baseline builds the graph the way an rdflib tool does: rdflib's default in-memory
+parse, triple matching for rdfs:subClassOf and owl:equivalentClass, and a recursive walk of each class
+expression into compact AND/OR/NOT nodes and labelled restriction edges (blank nodes skipped), labels
+read with Graph.value, then json.dumps. rdflib reads no OWL functional syntax: for those files it
+reads the same ontology converted to RDF/XML (its parse is not counted for the project).
 
-    python benchmarks/graph.py                 # everything (the 500k-triple baseline takes about a minute)
-    python benchmarks/graph.py --quick         # without the 500k-triple ontology
+Each measurement is a fresh process that first handles the small mixing ontology the same way
+(start-up costs are not counted), then the file --repeat times (3), and reports the median run; the
+peak memory (max RSS) is that process's own. The 535k-triple and 100k-class cases run once.
+
+The 100k-class case (generated, served as Turtle): the upload through the Flask test client
+(POST /api/ontologies), then GET /graph without focus (the top of the hierarchy, partial) and with
+?focus= the root's neighbourhood, timed from the moment the file is chosen; then the neighbourhood
+of many classes, median and p95. Its baseline is rdflib's parse of the same file alone.
+
+    python benchmarks/graph.py                 # everything (the big baselines take a few minutes)
+    python benchmarks/graph.py --quick         # without the 535k-triple and the 100k-class ontologies
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
+import random
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -30,61 +44,180 @@ import hpo  # noqa: E402
 from goals import report  # noqa: E402
 
 REAL = ["food_cutting.owl", "foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "general_import.owl"]
+CDNO_OFN = "synthetic cdno-sized (functional)"
+CDNO_RDF = "synthetic cdno-sized (RDF/XML)"
+BIG = "synthetic 50k classes (RDF/XML)"
+HUGE_CLASSES = 100_000
+NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
 
 
 def run_project(path: Path) -> dict:
-    """What the app does for a new upload: load, build the graph, lay it out, serialise its JSON."""
-    from mixing_kb.core.ontologies.explorer import Explored
-    from mixing_kb.core.ontologies.graph import build_graph
-    from mixing_kb.core.ontologies.loading import load_bytes
-    from mixing_kb.core.ontologies.query_builder import QueryBuilder
-    from mixing_kb.core.ontologies.search import ClassIndex
+    """What the app does for a new upload and its graph: store it, explore it, serialise the whole graph."""
+    from mixing_kb.core.ontologies.explorer import Explorer
+    from mixing_kb.core.ontologies.store import OntologyStore
 
+    store = OntologyStore(tempfile.mkdtemp(prefix="graph-bench-store-"))
+    explorer = Explorer(store)
     warm = (ROOT / "ontology" / "mixing.owl").read_bytes()  # a running server has read a file before
-    build_graph(load_bytes(warm, filename="mixing.owl").triples)
+    explorer.get(store.add(warm, filename="mixing.owl").id).graph_json()
     data = path.read_bytes()
     t0 = time.perf_counter()
-    loaded = load_bytes(data, filename=path.name)
+    record = store.add(data, filename=path.name)
     t1 = time.perf_counter()
-    graph = build_graph(loaded.triples)
-    body = Explored(graph, ClassIndex(graph), QueryBuilder(graph)).graph_json()
+    explored = explorer.get(record.id)
+    body = explored.graph_json()
     t2 = time.perf_counter()
-    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(loaded.triples),
-            "nodes": len(graph.nodes), "edges": len(graph.edges), "json_bytes": len(body), "format": loaded.format}
+    graph = json.loads(body)
+    store.delete(record.id)
+    explorer.forget(record.id)
+    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": record.stats["triples"],
+            "nodes": len(graph["nodes"]), "edges": len(graph["edges"]), "json_bytes": len(body),
+            "format": record.format, "partial": graph["partial"]}
 
 
 def run_baseline(path: Path) -> dict:
+    """The rdflib way: parse, triple matching, a recursive compact walk of each class expression."""
     import rdflib
+    from rdflib import BNode, Literal
     from rdflib.namespace import OWL, RDF, RDFS
 
     fmt = "xml" if path.suffix in (".owl", ".rdf", ".xml") else rdflib.util.guess_format(str(path))
     rdflib.Graph().parse(ROOT / "ontology" / "mixing.owl", format="xml")  # warm, as for the project
+    operators = ((OWL.intersectionOf, "AND"), (OWL.unionOf, "OR"), (OWL.complementOf, "NOT"))
+    kinds = ((OWL.someValuesFrom, "some"), (OWL.allValuesFrom, "only"), (OWL.hasValue, "value"),
+             (OWL.minQualifiedCardinality, "min"), (OWL.maxQualifiedCardinality, "max"),
+             (OWL.qualifiedCardinality, "exactly"), (OWL.minCardinality, "min"), (OWL.maxCardinality, "max"),
+             (OWL.cardinality, "exactly"))
     t0 = time.perf_counter()
     g = rdflib.Graph()
     try:
         g.parse(path, format=fmt)
-    except Exception as exc:  # rdflib cannot read OWL functional syntax
+    except Exception as exc:
         return {"error": f"rdflib cannot read it: {type(exc).__name__}"}
     t1 = time.perf_counter()
-    nodes, edges = {}, []
-    for s, p, o in g:
-        if p == RDF.type and o in (OWL.Class, RDFS.Class):
-            nodes[str(s)] = {"id": str(s), "label": str(s)}
-        elif p in (RDFS.subClassOf, OWL.equivalentClass):
-            label = "subClassOf" if p == RDFS.subClassOf else "equivalentClass"
-            edges.append({"from": str(s), "to": str(o), "label": label})
-    for s, label in g.subject_objects(RDFS.label):
-        if str(s) in nodes:
-            nodes[str(s)]["label"] = str(label)
+    nodes: dict[str, dict] = {}
+    edges: list[dict] = []
+
+    def name(term) -> str:
+        label = g.value(term, RDFS.label)
+        return str(label) if label is not None else str(term).rsplit("#", 1)[-1].rsplit("/", 1)[-1]
+
+    def named(term) -> str:
+        key = str(term)
+        if key not in nodes:
+            nodes[key] = {"id": key, "label": name(term) if not isinstance(term, Literal) else str(term)}
+        return key
+
+    def compact(owner: str, via: str, expr, depth: int = 0) -> None:
+        """Hang the class expression expr under owner: an operator node, or a restriction edge."""
+        if depth > 64:
+            return
+        for predicate, op in operators:
+            head = g.value(expr, predicate)
+            if head is None:
+                continue
+            node = f"x{len(nodes)}"
+            nodes[node] = {"id": node, "label": op}
+            edges.append({"from": owner, "to": node, "label": via})
+            for member in ([head] if op == "NOT" else list(g.items(head))):
+                if isinstance(member, BNode):
+                    compact(node, "", member, depth + 1)
+                else:
+                    edges.append({"from": node, "to": named(member), "label": ""})
+            return
+        prop = g.value(expr, OWL.onProperty)
+        if prop is None:
+            return
+        for predicate, word in kinds:
+            value = g.value(expr, predicate)
+            if value is None:
+                continue
+            filler = g.value(expr, OWL.onClass) if word in ("min", "max", "exactly") else value
+            label = f"{name(prop)} {word}" + (f" {value}" if word in ("min", "max", "exactly") else "")
+            if isinstance(filler, BNode):
+                node = f"x{len(nodes)}"
+                nodes[node] = {"id": node, "label": label}
+                edges.append({"from": owner, "to": node, "label": label})
+                compact(node, "", filler, depth + 1)
+            elif filler is not None:
+                edges.append({"from": owner, "to": named(filler), "label": label})
+            return
+
+    for s in set(g.subjects(RDF.type, OWL.Class)) | set(g.subjects(RDF.type, RDFS.Class)):
+        if not isinstance(s, BNode):
+            named(s)
+    for predicate, relation in ((RDFS.subClassOf, "subClassOf"), (OWL.equivalentClass, "equivalentClass")):
+        for s, o in g.subject_objects(predicate):
+            if isinstance(s, BNode):
+                continue
+            if isinstance(o, BNode):
+                compact(named(s), relation, o)
+            else:
+                edges.append({"from": named(s), "to": named(o), "label": relation})
     body = json.dumps({"nodes": list(nodes.values()), "edges": edges})
     t2 = time.perf_counter()
     return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g), "nodes": len(nodes),
             "edges": len(edges), "json_bytes": len(body)}
 
 
+def run_rdflib_parse(path: Path) -> dict:
+    """rdflib's parse of the file, nothing more."""
+    import rdflib
+
+    rdflib.Graph().parse(ROOT / "ontology" / "mixing.owl", format="xml")
+    t0 = time.perf_counter()
+    g = rdflib.Graph()
+    g.parse(path, format=rdflib.util.guess_format(str(path)) or "xml")
+    return {"seconds": time.perf_counter() - t0, "triples": len(g)}
+
+
+def run_huge(path: Path) -> dict:
+    """The upload through the Flask app, the first view, the root's neighbourhood, then many neighbourhoods."""
+    from mixing_kb.web import create_app
+
+    instance = tempfile.mkdtemp(prefix="graph-bench-app-")
+    app = create_app({"TESTING": True, "INSTANCE_PATH": instance})
+    client = app.test_client()
+    client.get("/api/ontologies/mixing/graph")  # warm
+    data = path.read_bytes()
+    t0 = time.perf_counter()
+    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), path.name)},
+                           content_type="multipart/form-data")
+    t1 = time.perf_counter()
+    assert response.status_code == 201, response.get_json()
+    record = response.get_json()
+    del data, response
+    top = client.get(f"/api/ontologies/{record['id']}/graph")
+    assert top.status_code == 200, top.get_json()
+    top = top.get_json()
+    t2 = time.perf_counter()
+    classes = [n for n in top["nodes"] if n["kind"] == "class"]
+    root = max(classes, key=lambda n: sum(1 for e in top["edges"] if e["to"] == n["id"]))
+    hood = client.get(f"/api/ontologies/{record['id']}/graph", query_string={"focus": root["id"], "depth": 1})
+    assert hood.status_code == 200, hood.get_json()
+    hood = hood.get_json()
+    t3 = time.perf_counter()
+    rng = random.Random(7)
+    times = []
+    for i in rng.sample(range(HUGE_CLASSES), NEIGHBOURHOODS):
+        focus = f"http://example.org/synthetic#C{i}"
+        s = time.perf_counter()
+        answer = client.get(f"/api/ontologies/{record['id']}/graph", query_string={"focus": focus, "depth": 1})
+        times.append(time.perf_counter() - s)
+        assert answer.status_code == 200, answer.get_json()
+    times.sort()
+    return {"upload_s": t1 - t0, "top_s": t2 - t1, "root_s": t3 - t2, "seconds": t3 - t0,
+            "triples": record["stats"]["triples"], "classes": record["stats"]["classes"],
+            "top_nodes": len(top["nodes"]), "root_nodes": len(hood["nodes"]), "root": root["label"],
+            "hood_median_ms": 1000 * statistics.median(times), "hood_p95_ms": 1000 * times[int(0.95 * len(times)) - 1],
+            "bytes": path.stat().st_size}
+
+
+RUNS = {"project": run_project, "baseline": run_baseline, "rdflib": run_rdflib_parse, "huge": run_huge}
+
+
 def one(kind: str, path: str, repeat: int) -> None:
-    run = run_project if kind == "project" else run_baseline
-    results = [run(Path(path)) for _ in range(repeat)]
+    results = [RUNS[kind](Path(path)) for _ in range(repeat)]
     if any("error" in r for r in results):
         result = results[0]
     else:
@@ -94,7 +227,7 @@ def one(kind: str, path: str, repeat: int) -> None:
     print(json.dumps(result))
 
 
-def measure(kind: str, path: Path, repeat: int, timeout: int = 1800) -> dict:
+def measure(kind: str, path: Path, repeat: int, timeout: int = 3600) -> dict:
     done = subprocess.run([sys.executable, __file__, "--one", kind, str(path), str(repeat)],
                           capture_output=True, text=True, timeout=timeout)
     if done.returncode != 0:
@@ -112,9 +245,39 @@ def functional_as_rdfxml(path: Path, folder: Path) -> Path:
     return out
 
 
+def cdno_sized(folder: Path) -> tuple[Path, Path]:
+    """An ontology of cdno's size and shape (2,042 classes, about 5k nodes and 10k edges in the graph,
+    annotated like an OBO ontology, 2.7 MB) in OWL functional syntax, and the same in RDF/XML."""
+    import pyhornedowl
+
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    rdfxml = folder / "cdno-sized.owl"
+    rdfxml.write_bytes(generate(2042, seed=3, expressions_per_class=1.5, annotations=True))
+    ontology = pyhornedowl.open_ontology_from_string(rdfxml.read_text(encoding="utf-8"), "rdf")
+    functional = folder / "cdno-sized.ofn"
+    functional.write_text(ontology.save_to_string("ofn"), encoding="utf-8")
+    return functional, rdfxml
+
+
+def huge_turtle(folder: Path) -> Path:
+    """The 100,000-class generated ontology in Turtle (about 610k triples, 23 MB)."""
+    import pyoxigraph as ox
+
+    from mixing_kb.core.namespaces import OWL, RDF, RDFS
+    from mixing_kb.core.ontologies.synthetic import BASE, generate
+
+    triples = [q.triple for q in ox.parse(input=generate(HUGE_CLASSES, seed=5, expressions_per_class=0.25),
+                                          format=ox.RdfFormat.RDF_XML)]
+    path = folder / "synthetic-100k.ttl"
+    path.write_bytes(ox.serialize(triples, format=ox.RdfFormat.TURTLE,
+                                  prefixes={"": BASE, "owl": OWL, "rdfs": RDFS, "rdf": RDF}))
+    return path
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="leave out the 500k-triple ontology")
+    parser.add_argument("--quick", action="store_true", help="leave out the 535k-triple and 100k-class ontologies")
     parser.add_argument("--repeat", type=int, default=3, help="runs per measurement, the median reported (default 3)")
     parser.add_argument("--one", nargs=3, metavar=("KIND", "PATH", "REPEAT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -126,11 +289,14 @@ def main(argv=None) -> int:
 
     folder = Path(tempfile.mkdtemp(prefix="graph-bench-"))
     cases: list[tuple[str, Path, Path | None]] = []
+    functional, rdfxml = cdno_sized(folder)
+    cases.append((CDNO_OFN, functional, rdfxml))
+    cases.append((CDNO_RDF, rdfxml, None))
     for name in REAL:
         path = REAL_DIR / name
         first = path.read_text(encoding="utf-8", errors="replace")[:2000]
-        functional = "Prefix(" in first or "Ontology(" in first
-        cases.append((name, path, functional_as_rdfxml(path, folder) if functional else None))
+        is_functional = "Prefix(" in first or "Ontology(" in first
+        cases.append((name, path, functional_as_rdfxml(path, folder) if is_functional else None))
     if hpo.available():
         cases.append(("HPO, first terms (real, RDF/XML)", hpo.hpo_rdfxml(hpo.terms_for_triples(47000)), None))
     else:
@@ -144,13 +310,15 @@ def main(argv=None) -> int:
     if not args.quick:
         big = folder / "synthetic-500k.owl"
         big.write_bytes(generate(50000, seed=2, expressions_per_class=0.7))
-        cases.append(("synthetic 50k classes (RDF/XML)", big, None))
+        cases.append((BIG, big, None))
 
+    print("upload + whole graph: project (store, index, graph, layout, JSON) beside the rdflib way "
+          "(parse, triple matching, compact expressions)")
     print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}"
           "  nodes/edges (project)")
     results = {}
     for name, path, baseline_path in cases:
-        repeat = 1 if name.startswith("synthetic 50k") else args.repeat  # the big one: once each
+        repeat = 1 if name == BIG else args.repeat  # the big one: once each
         project = measure("project", path, repeat)
         baseline = measure("baseline", baseline_path or path, repeat)
         results[name] = (project, baseline)
@@ -160,22 +328,25 @@ def main(argv=None) -> int:
         base_s = baseline.get("seconds")
         ratio = f"{base_s / project['seconds']:7.1f}x" if base_s else "    n/a"
         base_txt = f"{base_s:9.3f}s" if base_s else "    (n/a)"
-        note = "" if baseline_path is None else (
-            "  (baseline on the RDF/XML conversion: rdflib cannot read functional syntax)")
+        note = "" if baseline_path is None else "  (baseline on the RDF/XML conversion)"
+        partial = "  (partial: too big to build whole)" if project.get("partial") else ""
         print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}"
               f"{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
-              f"  {project['nodes']}/{project['edges']}{note}")
+              f"  {project['nodes']}/{project['edges']}{note}{partial}")
 
+    goals = []
+    for case in (CDNO_OFN, CDNO_RDF):
+        p, b = results[case]
+        if "seconds" in p and "seconds" in b:
+            goals.append((f"{case}: upload + whole graph at least 10x faster than the rdflib way "
+                          f"({p['seconds']:.3f} s against {b['seconds']:.3f} s, {b['seconds'] / p['seconds']:.1f}x)",
+                          b["seconds"] / p["seconds"] >= 10))
     goal_case = "HPO, first terms (real, RDF/XML)"
     if goal_case not in results:
         goal_case = "synthetic FoodOn-like 4.1k classes"
-    mid_p, mid_b = results[goal_case]
-    speedup = mid_b["seconds"] / mid_p["seconds"]
-    goals = [
-        (f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)",
-         mid_p["seconds"] < 0.5),
-        (f"at least 10x faster than the baseline ({speedup:.1f}x)", speedup >= 10),
-    ]
+    mid_p, _ = results[goal_case]
+    goals.append((f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)",
+                  mid_p["seconds"] < 0.5))
     real = {name: results[name][0] for name in REAL if name in results and "parse_s" in results[name][0]}
     if real:
         slowest = max(real, key=lambda name: real[name]["parse_s"])
@@ -185,14 +356,36 @@ def main(argv=None) -> int:
             real[slowest]["parse_s"] < 2.0,
         ))
     if not args.quick:
-        big_p, big_b = results["synthetic 50k classes (RDF/XML)"]
+        big_p, big_b = results[BIG]
         goals += [
             (f"{big_p['triples']} triples in under 10 s ({big_p['seconds']:.2f} s)", big_p["seconds"] < 10),
             (f"under 2 GB peak memory ({big_p['peak_mb']:.0f} MB)", big_p["peak_mb"] < 2048),
         ]
-        if "seconds" in big_b:
-            print(f"\n500k baseline: {big_b['seconds']:.1f} s, {big_b['peak_mb']:.0f} MB; "
-                  f"ratio {big_b['seconds'] / big_p['seconds']:.1f}x")
+        huge = huge_turtle(folder)
+        h = measure("huge", huge, 1)
+        base = measure("rdflib", huge, 1)
+        print(f"\n{HUGE_CLASSES:,}-class generated ontology, Turtle, through the Flask app:")
+        if "error" in h:
+            print(f"  failed: {h['error']}")
+            goals.append(("100k-class ontology: a usable view", False))
+        else:
+            print(f"  file {h['bytes'] / 1e6:.1f} MB, {h['triples']:,} triples, {h['classes']:,} classes")
+            print(f"  upload (POST /api/ontologies)          {h['upload_s']:7.2f} s")
+            print(f"  top of the hierarchy (GET /graph)      {h['top_s']:7.2f} s   {h['top_nodes']} nodes")
+            print(f"  root's neighbourhood (?focus={h['root']}) {h['root_s']:7.3f} s   {h['root_nodes']} nodes")
+            print(f"  usable view, from choosing the file    {h['seconds']:7.2f} s   peak {h['peak_mb']:.0f} MB")
+            print(f"  {NEIGHBOURHOODS} neighbourhoods (depth 1)        median {h['hood_median_ms']:.1f} ms, "
+                  f"p95 {h['hood_p95_ms']:.1f} ms")
+            if "seconds" in base:
+                print(f"  baseline: rdflib's parse alone         {base['seconds']:7.2f} s   peak {base['peak_mb']:.0f} MB"
+                      f"   ratio {base['seconds'] / h['seconds']:.1f}x")
+            goals += [
+                (f"100k classes: upload, top and root's neighbourhood within 10 s ({h['seconds']:.2f} s)",
+                 h["seconds"] < 10),
+                (f"100k classes: a neighbourhood in milliseconds (p95 {h['hood_p95_ms']:.1f} ms, under 100 ms)",
+                 h["hood_p95_ms"] < 100),
+                (f"100k classes: under 2 GB peak memory ({h['peak_mb']:.0f} MB)", h["peak_mb"] < 2048),
+            ]
     return report(goals)
 
 

@@ -352,3 +352,73 @@ def test_generated_ontologies_keep_the_invariants(axioms, hierarchy):
     again = build_graph(list(ox.parse(text, format=ox.RdfFormat.N_TRIPLES)))
     assert set(again.nodes) == set(graph.nodes)
     assert {e.id for e in again.edges} == {e.id for e in graph.edges}
+
+
+# ---- nested restrictions, group labels, the graph from the index
+
+
+def _ttl(text: str) -> list[ox.Triple]:
+    prefixes = ("@prefix owl: <http://www.w3.org/2002/07/owl#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> ."
+                " @prefix obo: <http://purl.obolibrary.org/obo/> . @prefix : <http://x.org/o#> .\n")
+    return list(ox.parse(prefixes + text, format=ox.RdfFormat.TURTLE))
+
+
+def test_a_restriction_nested_in_a_restriction_is_named_as_itself_never_and():
+    # B ⊑ p some (q only A): the filler is the restriction "q only A"
+    triples = _ttl("""
+        :A a owl:Class . :B a owl:Class . :p a owl:ObjectProperty . :q a owl:ObjectProperty .
+        :B rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ;
+                             owl:someValuesFrom [ a owl:Restriction ; owl:onProperty :q ; owl:allValuesFrom :A ] ] .
+    """)
+    graph = build_graph(triples)
+    (nested,) = [n for n in graph.nodes.values() if n.kind == "expression"]
+    assert nested.label == "q only A" and nested.title == "q only A"
+    assert [(e.label, e.target) for e in graph.edges if e.source == "http://x.org/o#B" and e.kind == "restriction"] \
+        == [("p some", nested.id)]
+    assert [(e.label, e.target) for e in graph.edges if e.source == nested.id] == [("q only", "http://x.org/o#A")]
+
+
+def test_a_long_nested_restriction_is_shortened_on_its_node_and_whole_in_its_title():
+    long = "hasAVeryLongPropertyNameIndeed"
+    triples = _ttl(f"""
+        :A a owl:Class . :B a owl:Class .
+        :B rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :p ; owl:someValuesFrom
+            [ a owl:Restriction ; owl:onProperty :{long} ; owl:someValuesFrom
+              [ a owl:Restriction ; owl:onProperty :{long} ; owl:someValuesFrom :A ] ] ] .
+    """)
+    graph = build_graph(triples)
+    outer = next(n for n in graph.nodes.values() if n.kind == "expression" and n.title.count(long) == 2)
+    assert outer.title == f"{long} some ({long} some A)"
+    assert len(outer.label) == 60 and outer.label.endswith("…") and outer.title.startswith(outer.label[:-1])
+
+
+def test_groups_are_named_by_the_label_of_their_top_class():
+    # three top classes: one labelled in the file, BFO's process (which OBO files use without its
+    # label), and an unlabelled one known only by what lies under it
+    triples = _ttl("""
+        :Fruit a owl:Class ; rdfs:label "fruit"@en . :Apple rdfs:subClassOf :Fruit . :Pear rdfs:subClassOf :Fruit .
+        :Baking a owl:Class ; rdfs:label "baking" ; rdfs:subClassOf obo:BFO_0000015 .
+        :Frying a owl:Class ; rdfs:label "frying" ; rdfs:subClassOf obo:BFO_0000015 .
+        :Kiwi a owl:Class ; rdfs:label "kiwi" ; rdfs:subClassOf obo:FOODON_00001234 .
+        :Lime a owl:Class ; rdfs:label "lime" ; rdfs:subClassOf obo:FOODON_00001234 .
+    """)
+    graph = build_graph(triples)
+    by_top = {g["iri"]: g["label"] for g in graph.groups.values() if "iri" in g}
+    assert by_top == {
+        "http://x.org/o#Fruit": "fruit",
+        "http://purl.obolibrary.org/obo/BFO_0000015": "process",
+        "http://purl.obolibrary.org/obo/FOODON_00001234": "FOODON_00001234 (kiwi, …)",
+    }
+
+
+@pytest.mark.parametrize("path", _files())
+def test_the_graph_from_the_index_made_while_reading_is_the_graph_from_the_triples(path):
+    from mixing_kb.core.ontologies.loading import load_bytes
+    from mixing_kb.core.ontologies.neighbourhood import TripleIndex
+
+    loaded = load_bytes(path.read_bytes(), filename=path.name)
+    from_triples = build_graph(loaded.triples)
+    from_index = build_graph(TripleIndex(loaded.columns))
+    assert {n.id: n.to_vis() for n in from_index.nodes.values()} == {n.id: n.to_vis() for n in from_triples.nodes.values()}
+    assert sorted(e.id for e in from_index.edges) == sorted(e.id for e in from_triples.edges)
+    assert from_index.groups == from_triples.groups and from_index.stats == from_triples.stats

@@ -762,3 +762,39 @@ def test_a_triple_just_within_the_limit_is_readable_and_reads_back(tmp_path):
 def test_n_triples_whose_first_term_outgrows_the_sniffed_head_load_without_a_name(first):
     loaded = load_bytes(f"{first} <http://x.org/p> <http://x.org/o> .\n".encode())
     assert loaded.format == "ntriples" and len(loaded.triples) == 1
+
+
+# ---- the one pass over the triples
+
+
+def test_the_one_pass_read_drops_duplicates_fixes_lang_strings_and_indexes_what_the_graph_uses():
+    rdf = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
+    data = f"""<http://x.org/o> <{rdf}type> <http://www.w3.org/2002/07/owl#Ontology> .
+<http://x.org/o> <http://www.w3.org/2002/07/owl#imports> <http://x.org/other> .
+<http://x.org/A> <{rdf}type> <http://www.w3.org/2002/07/owl#Class> .
+<http://x.org/A> <{rdf}type> <http://www.w3.org/2002/07/owl#Class> .
+<http://x.org/A> <http://www.w3.org/2000/01/rdf-schema#label> "a"^^<{rdf}langString> .
+<http://x.org/A> <http://x.org/unrelated> "not for the graph" .
+""".encode()
+    loaded = load_bytes(data, filename="x.nt")
+    assert len(loaded.triples) == 5  # the repeated line once
+    assert ox.Triple(ox.NamedNode("http://x.org/A"), ox.NamedNode("http://www.w3.org/2000/01/rdf-schema#label"),
+                     ox.Literal("a")) in loaded.triples
+    assert loaded.ontology_iri == "http://x.org/o" and loaded.imports == ["http://x.org/other"]
+    columns = loaded.columns
+    assert columns.triples == 5
+    rows = {(columns.terms[s], columns.terms[o] if isinstance(columns.terms[o], str) else columns.terms[o].value)
+            for s, o in zip(columns.s, columns.o, strict=True)}
+    # the triples the graph uses, each once; the unrelated annotation and owl:imports are not among them
+    assert rows == {("http://x.org/o", "http://www.w3.org/2002/07/owl#Ontology"),
+                    ("http://x.org/A", "http://www.w3.org/2002/07/owl#Class"), ("http://x.org/A", "a")}
+
+
+def test_the_nesting_check_of_the_one_pass_sees_blank_nodes_linked_by_any_predicate():
+    # a chain of blank nodes through a predicate the graph never reads is refused all the same
+    lines = [f"_:b{i} <http://x.org/anything> _:b{i + 1} ." for i in range(MAX_NESTING + 1)]
+    with pytest.raises(UnsafeInputError) as caught:
+        load_bytes("\n".join(lines).encode(), filename="x.nt")
+    assert caught.value.fields["reason"] == "nesting"
+    lines = [f"_:b{i} <http://x.org/anything> _:b{i + 1} ." for i in range(MAX_NESTING)]
+    assert len(load_bytes("\n".join(lines).encode(), filename="x.nt").triples) == MAX_NESTING

@@ -247,3 +247,54 @@ def test_the_part_query_builder_answers_as_the_whole_one(name):
                 and whole.graph.nodes[e.source].kind == "class")
     chosen = [{"subject": edge.source, "predicate": edge.label, "object": edge.target}]
     assert part.views(chosen) == whole.views(chosen)
+
+
+# ---- a leaf's neighbourhood, laid out around it
+
+LEAF = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+@prefix : <http://x.org/o#> .
+:hasPart a owl:ObjectProperty . :madeFrom a owl:ObjectProperty .
+:Thing2 a owl:Class .
+:Food a owl:Class ; rdfs:subClassOf :Thing2 ,
+    [ a owl:Restriction ; owl:onProperty :hasPart ; owl:someValuesFrom :Part ] .
+:Yogurt a owl:Class ; rdfs:label "yogurt" ; rdfs:subClassOf :Food ,
+    [ a owl:Restriction ; owl:onProperty :madeFrom ; owl:someValuesFrom :Milk ] .
+:GreekYogurt a owl:Class ; rdfs:subClassOf :Yogurt .
+:Parfait a owl:Class ; rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :hasPart ; owl:someValuesFrom :Yogurt ] .
+:Milk a owl:Class . :Part a owl:Class . :Unrelated a owl:Class .
+"""
+O = "http://x.org/o#"
+
+
+@pytest.fixture(scope="module")
+def leaf():
+    return Neighbourhood(TripleIndex(load_bytes(LEAF, filename="leaf.ttl").columns))
+
+
+def _edges(part: dict) -> set[tuple[str, str, str]]:
+    return {(e["from"].removeprefix(O), e["label"], e["to"].removeprefix(O)) for e in part["edges"]}
+
+
+def test_a_classs_neighbourhood_holds_its_parent_restrictions_children_and_incoming_references(leaf):
+    part = leaf.around(O + "Yogurt", depth=1)
+    edges = _edges(part)
+    assert ("Yogurt", "subClassOf", "Food") in edges  # its parent
+    assert ("GreekYogurt", "subClassOf", "Yogurt") in edges  # its child
+    assert ("Yogurt", "madeFrom some", "Milk") in edges  # its own restriction
+    assert ("Parfait", "hasPart some", "Yogurt") in edges  # a class whose expression names it
+    assert ("Food", "hasPart some", "Part") in edges  # the parent's own restriction
+    assert ("Food", "subClassOf", "Thing2") in edges  # the path up to the root
+    assert O + "Unrelated" not in {n["id"] for n in part["nodes"]}
+
+
+def test_a_neighbourhood_is_laid_out_around_its_focus(leaf):
+    part = leaf.around(O + "Yogurt", depth=1)
+    at = {n["id"].removeprefix(O): (n["x"], n["y"]) for n in part["nodes"]}
+    assert at["Yogurt"] == (0, 0)
+    assert at["Food"][1] < 0 and at["Thing2"][1] < at["Food"][1]  # parents above, theirs higher
+    assert at["GreekYogurt"][1] > 0  # children below
+    assert at["Parfait"][0] != 0 and at["Milk"][0] != 0  # the rest beside
+    # compact: every node within a few rows and columns of the focus
+    assert all(abs(x) < 1500 and abs(y) < 1500 for x, y in at.values())
+    assert len(set(at.values())) == len(at), "no two nodes on one spot"

@@ -225,3 +225,37 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
     assert {"201", "400", "413", "415", "422"} <= set(post["responses"])
     assert {"403", "404", "409", "507"} <= set(paths["/api/ontologies/{id}"]["delete"]["responses"])
     assert {"403", "507"} <= set(post["responses"])
+
+
+# ---- the same file twice, one count of classes, a leaf's neighbourhood
+
+
+def test_the_same_file_uploaded_twice_is_listed_once(client, app):
+    first = upload(client, TURTLE, "a.ttl")
+    assert first.status_code == 201
+    again = upload(client, TURTLE, "a-copy.ttl")
+    assert again.status_code == 200 and again.get_json() == first.get_json()
+    assert ids(client) == ["mixing", first.get_json()["id"]]
+    other = app.test_client()  # another session's upload of the same bytes is its own, as it may delete it
+    theirs = upload(other, TURTLE, "a.ttl")
+    assert theirs.status_code == 201 and theirs.get_json()["id"] != first.get_json()["id"]
+    assert ids(client) == ["mixing", first.get_json()["id"]]
+
+
+@pytest.mark.parametrize("name", ["foodon_siren.owl", "SOMA-HOME.owl"])
+def test_the_list_and_the_graph_give_one_count_of_classes(client, name):
+    record = upload(client, data_path("ontologies", name).read_bytes(), name).get_json()
+    listed = next(o for o in client.get("/api/ontologies").get_json()["ontologies"] if o["id"] == record["id"])
+    graph = client.get(f"/api/ontologies/{record['id']}/graph").get_json()
+    classes = sum(1 for n in graph["nodes"] if n["kind"] == "class")
+    assert listed["stats"]["classes"] == graph["stats"]["classes"] == classes
+
+
+def test_the_neighbourhood_of_a_leaf_of_the_bundled_ontology_has_its_parent_above_it(client):
+    yogurt, parent = "http://purl.obolibrary.org/obo/FOODON_00001014", "http://www.ease-crc.org/ont/mixing#SemiLiquidIngredient"
+    body = client.get("/api/ontologies/mixing/graph", query_string={"focus": yogurt, "depth": 1}).get_json()
+    at = {n["id"]: (n["x"], n["y"]) for n in body["nodes"]}
+    assert at[yogurt] == (0, 0) and at[parent][1] < 0
+    assert any(e["from"] == yogurt and e["to"] == parent and e["label"] == "subClassOf" for e in body["edges"])
+    # and up to the root: semi-liquid ingredient, wet ingredient, ingredient
+    assert {"http://www.ease-crc.org/ont/mixing#WetIngredient", "http://www.ease-crc.org/ont/mixing#Ingredient"} <= set(at)

@@ -246,3 +246,62 @@ def test_an_upload_just_within_the_limit_reads_back_through_the_store_and_sparql
     finally:
         runner.close()
     assert [row["n"]["value"] for row in answer["results"]["bindings"]] == [str(length + 1)]
+
+
+# ---- what counts as a class, and the same file uploaded again
+
+COUNTED = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
+@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+@prefix rdf: <http://www.w3.org/1999/02/22-rdf-syntax-ns#> .
+@prefix xsd: <http://www.w3.org/2001/XMLSchema#> .
+@prefix : <http://x.org/o#> .
+:A a owl:Class .
+:B rdfs:subClassOf :Sup .
+:C owl:equivalentClass [ a owl:Class ; owl:intersectionOf ( :A :InList [ a owl:Restriction ; owl:onProperty :p ;
+      owl:someValuesFrom :Filler ] ) ] .
+:D a owl:Class ; rdfs:subClassOf [ a owl:Class ; owl:complementOf :Negated ] ,
+      [ a owl:Restriction ; owl:onProperty :d ; owl:someValuesFrom xsd:decimal ] ,
+      [ a owl:Restriction ; owl:onProperty [ owl:inverseOf :p ] ; owl:someValuesFrom :ViaInverse ] ,
+      [ a owl:Class ; owl:oneOf ( :individual1 :individual2 ) ] ,
+      [ a owl:Restriction ; owl:onProperty :e ; owl:someValuesFrom :CustomType ] ,
+      [ a owl:Restriction ; owl:onProperty :p ; owl:minQualifiedCardinality "1"^^xsd:nonNegativeInteger ;
+        owl:onClass :Qualified ] .
+:E rdfs:subClassOf owl:Thing .
+:p a owl:ObjectProperty ; owl:propertyChainAxiom ( :q :r ) .
+:d a owl:DatatypeProperty . :e a owl:DatatypeProperty .
+"""
+# By hand, by the definition of docs/api.md: A and D (declared), B and Sup (subClassOf), C (equivalentClass),
+# InList (a member of an intersection), Filler (an object restriction's filler), Negated (a complement),
+# Qualified (owl:onClass), E (subClassOf, of Thing); not Thing, xsd:decimal, ViaInverse (on an inverse),
+# CustomType (a data property's filler), the oneOf individuals, nor q and r (a property chain).
+CLASSES = {"A", "B", "Sup", "C", "InList", "Filler", "D", "Negated", "Qualified", "E"}
+
+
+def test_the_store_and_the_graph_count_classes_alike(store):
+    from mixing_kb.core.ontologies.graph import build_graph
+
+    record = store.add(COUNTED, filename="counted.ttl")
+    assert record.stats["classes"] == len(CLASSES) == 10
+    graph = build_graph(store.triples(record.id))
+    assert {n.id.split("#")[1] for n in graph.nodes.values() if n.kind == "class"} == CLASSES
+    assert graph.stats["classes"] == record.stats["classes"]
+
+
+@pytest.mark.parametrize("name", ["foodon_siren.owl", "SOMA-HOME.owl", "DUL.owl", "food_cutting.owl"])
+def test_the_listed_count_of_classes_is_the_number_of_class_nodes(store, name):
+    from mixing_kb.core.ontologies.graph import build_graph
+
+    record = store.add(data_path("ontologies", name).read_bytes(), filename=name)
+    graph = build_graph(store.triples(record.id))
+    assert record.stats["classes"] == sum(1 for n in graph.nodes.values() if n.kind == "class")
+
+
+def test_the_same_bytes_among_ones_own_uploads_give_the_record_already_kept(store):
+    first = store.add(TURTLE, filename="first.ttl")
+    again = store.add(TURTLE, filename="renamed.ttl", among=[first.id])
+    assert again == first
+    assert [r.id for r in store.list()] == ["mixing", first.id]
+    other = store.add(TURTLE, filename="first.ttl", among=[])  # not among the ids given: its own upload
+    assert other.id != first.id
+    changed = store.add(TURTLE + b":c a :B .\n", filename="first.ttl", among=[first.id, other.id])
+    assert changed.id not in (first.id, other.id) and len(store.list()) == 4

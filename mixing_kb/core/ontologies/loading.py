@@ -32,11 +32,13 @@ comes near:
 
 from __future__ import annotations
 
+import gc
 import os
 import re
 import xml.parsers.expat
 from array import array
 from collections.abc import Iterable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import islice
 from pathlib import PurePosixPath
@@ -161,6 +163,24 @@ def detect_format(data: bytes, *, filename: str | None = None) -> str:
 
 def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
     """Parse an ontology file in any syntax of FORMATS, refusing unsafe input, fetching nothing."""
+    with paused_gc():
+        return _load_bytes(data, filename)
+
+
+@contextmanager
+def paused_gc():
+    """The cyclic garbage collector off for a while: reading makes millions of small objects and no
+    cycles, which it would scan again and again (a third of the time of a big file)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _load_bytes(data: bytes, filename: str | None) -> Loaded:
     if data.startswith(_BOM):
         data = data[len(_BOM):]
     _refuse_non_text(data)
@@ -1023,20 +1043,21 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
 
 
-_RDF_REST = RDF + "rest"
+_REST = ox.NamedNode(RDF + "rest")
 _LANG_STRING = ox.NamedNode(RDF + "langString")
+_TYPE_NODE = ox.NamedNode(RDF + "type")
+_ONTOLOGY = ox.NamedNode(OWL + "Ontology")
+_IMPORTS = ox.NamedNode(OWL + "imports")
 # the predicates of the graph's triples, numbered once: every Columns shares the numbering
 PREDICATES = sorted(_RELEVANT)
 _PREDICATE_IDS = {p: i for i, p in enumerate(PREDICATES)}
-_TYPE_ID = _PREDICATE_IDS[RDF + "type"]
-_ONTOLOGY_IRI = OWL + "Ontology"
-_IMPORTS_IRI = OWL + "imports"
+_PREDICATE_NODES = {ox.NamedNode(p): i for p, i in _PREDICATE_IDS.items()}
 
 
 @dataclass
 class _Read:
     triples: list[ox.Triple]
-    chains: dict[str, list[tuple[str, int]]]  # blank node -> the blank nodes it links to, with the level each adds
+    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]  # blank node -> those it links to, with the level each adds
     ontology_iri: str | None
     imports: list[str]
     columns: Columns
@@ -1044,95 +1065,81 @@ class _Read:
 
 def read_columns(triples: Iterable[ox.Triple]) -> Columns:
     """The Columns of triples read elsewhere (such as a stored N-Triples copy), keeping none of them."""
-    return _read(triples, keep=False).columns
+    with paused_gc():
+        return _read(triples, keep=False).columns
 
 
 def _read(triples: Iterable[ox.Triple], *, lang_strings: bool = False, keep: bool = True) -> _Read:
     """The one pass over a file's triples: duplicates dropped, rdf:langString literals without a language
     made plain strings, the links between blank nodes kept for the nesting check, the ontology header
     read, and the triples the graph uses numbered into Columns."""
-    # The hot loop, once per triple of the file: inlined, with locals, plain dicts and arrays.
+    # The hot loop, once per triple of the file: inlined, with locals, plain dicts and arrays, and terms
+    # looked up as pyoxigraph's own objects (each .value makes a new string)
     seen: dict[ox.Triple, None] = {}
-    chains: dict[str, list[tuple[str, int]]] = {}
+    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]] = {}
     terms: list = []
-    named: dict[str, int] = {}
-    blanks: dict[str, int] = {}
+    ids: dict = {}  # NamedNode or BlankNode -> id
     s_col, p_col, o_col = array("i"), array("h"), array("i")
     s_add, p_add, o_add, t_add = s_col.append, p_col.append, o_col.append, terms.append
     kind_named, kind_blank, kind_literal, make_triple = ox.NamedNode, ox.BlankNode, ox.Literal, ox.Triple
-    preds, type_id, lang_string, rest = _PREDICATE_IDS, _TYPE_ID, _LANG_STRING, _RDF_REST
-    ontology_iri = None
+    preds, type_node, lang_string, rest, imports_node = _PREDICATE_NODES, _TYPE_NODE, _LANG_STRING, _REST, _IMPORTS
+    ontology, ontology_iri = _ONTOLOGY, None
     imports: list[str] = []
     count = literal_chars = 0
     for t in triples:
-        o = t.object
+        s, p, o = t
         o_kind = type(o)
-        if o_kind is kind_literal and lang_strings and o.language is None and o.datatype == lang_string:
+        if lang_strings and o_kind is kind_literal and o.language is None and o.datatype == lang_string:
             # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
             # refuse them, so the stored copy could not be read back
             o = kind_literal(o.value)
-            t = make_triple(t.subject, t.predicate, o)
+            t = make_triple(s, p, o)
         if keep:
             if t in seen:
                 continue
             seen[t] = None
         count += 1
-        s = t.subject
         s_kind = type(s)
-        p = t.predicate.value
         if s_kind is kind_blank and o_kind is kind_blank and keep:
-            link = chains.get(s.value)
+            link = chains.get(s)
             if link is None:
-                chains[s.value] = [(o.value, p != rest)]
+                chains[s] = [(o, p != rest)]
             else:
-                link.append((o.value, p != rest))
+                link.append((o, p != rest))
         p_id = preds.get(p)
         if p_id is None:
-            if p == _IMPORTS_IRI and o_kind is kind_named:
+            if o_kind is kind_named and p == imports_node:
                 imports.append(o.value)
             continue
-        if s_kind is kind_named:
-            v = s.value
-            i = named.get(v)
+        if s_kind is kind_named or s_kind is kind_blank:
+            i = ids.get(s)
             if i is None:
-                i = named[v] = len(terms)
-                t_add(v)
-            if p_id == type_id and ontology_iri is None and o_kind is kind_named and o.value == _ONTOLOGY_IRI:
-                ontology_iri = v
-        elif s_kind is kind_blank:
-            v = s.value
-            i = blanks.get(v)
-            if i is None:
-                i = blanks[v] = len(terms)
-                t_add(None)
+                i = ids[s] = len(terms)
+                t_add(s.value if s_kind is kind_named else None)
+            if ontology_iri is None and p == type_node and o == ontology and s_kind is kind_named:
+                ontology_iri = s.value
         else:
             continue
         s_add(i)
         p_add(p_id)
-        if o_kind is kind_named:
-            v = o.value
-            i = named.get(v)
+        if o_kind is kind_named or o_kind is kind_blank:
+            i = ids.get(o)
             if i is None:
-                i = named[v] = len(terms)
-                t_add(v)
-        elif o_kind is kind_blank:
-            v = o.value
-            i = blanks.get(v)
-            if i is None:
-                i = blanks[v] = len(terms)
-                t_add(None)
+                i = ids[o] = len(terms)
+                t_add(o.value if o_kind is kind_named else None)
         else:
             i = len(terms)
             t_add(o)
             literal_chars += len(o.value)
         o_add(i)
+    named = {terms[i]: i for term, i in ids.items() if type(term) is kind_named}
     columns = Columns(terms, named, s_col, p_col, o_col, count, literal_chars)
     return _Read(list(seen), chains, ontology_iri, imports, columns)
 
 
-def _blank_depth(chains: dict[str, list[tuple[str, int]]]) -> int:
+def _blank_depth(chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]) -> int:
     """The longest chain of blank nodes, a level per link but rdf:rest (a list's members share its level)."""
-    done: dict[str, int] = {}
+    done: dict[ox.BlankNode, int] = {}
     for root in chains:
         if root in done:
             continue

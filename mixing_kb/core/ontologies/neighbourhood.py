@@ -33,7 +33,7 @@ from .graph import (
     _Builder,
 )
 from .layout import focus_layout, radial_layout
-from .loading import _PREDICATE_IDS, Columns, read_columns
+from .loading import _PREDICATE_IDS, Columns, paused_gc, read_columns
 from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes
 
 __all__ = ["TripleIndex", "Neighbourhood", "PartQueryBuilder", "skeleton", "DEFAULT_LIMIT"]
@@ -494,22 +494,27 @@ class PartQueryBuilder:
 
 def skeleton(index: TripleIndex) -> OntologyGraph:
     """Thing and the named classes with their labels, groups and hierarchy, for search: no expressions, no edges."""
+    with paused_gc():
+        return _skeleton(index)
+
+
+def _skeleton(index: TripleIndex) -> OntologyGraph:
     labeller = _Builder(())
     lab, pref = index._pred[LABEL], index._pred[PREF_LABEL]
     rows = (index.p == lab) | (index.p == pref)
-    for s, p, o in zip(index.s[rows], index.p[rows], index.o[rows], strict=True):
+    for s, p, o in zip(index.s[rows].tolist(), index.p[rows].tolist(), index.o[rows].tolist(), strict=True):
         value = index.terms[o]
         if isinstance(value, ox.Literal):
             (labeller.labels if p == lab else labeller.pref)[index.terms[s]].append(value)
     g = OntologyGraph()
     g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, None, None)
     terms = index.terms
-    for c in index.classes:
+    for c in index.classes.tolist():
         iri = terms[c]
         g.nodes[iri] = Node(iri, labeller.label(iri), "class", "other", iri, None, None)
     sub = index._pred[SUBCLASS]
     rows = (index.p == sub) & ~index.blank[index.o] & (index.o != index.s)
-    for s, o in zip(index.s[rows], index.o[rows], strict=True):
+    for s, o in zip(index.s[rows].tolist(), index.o[rows].tolist(), strict=True):
         child, parent = terms[s], terms[o]
         if child in g.nodes and parent in g.nodes and child != THING:
             g.parents[child].append(parent)
