@@ -269,7 +269,7 @@ O = "http://x.org/o#"
 
 @pytest.fixture(scope="module")
 def leaf():
-    return Neighbourhood(TripleIndex(load_bytes(LEAF, filename="leaf.ttl").columns))
+    return Neighbourhood(TripleIndex(load_bytes(LEAF, filename="leaf.ttl").triples))
 
 
 def _edges(part: dict) -> set[tuple[str, str, str]]:
