@@ -686,8 +686,8 @@ def test_hostile_file_names_are_display_only(tmp_path, hostile):
     turtle = b"@prefix owl: <http://www.w3.org/2002/07/owl#> .\n<http://x.org/A> a owl:Class .\n"
     before = set(os.listdir(tmp_path))
     made = []
-    for name in HOSTILE_NAMES:
-        response = upload(hostile, turtle, name)
+    for i, name in enumerate(HOSTILE_NAMES):  # distinct bytes: names that show alike are not one file again
+        response = upload(hostile, turtle + f"# {i}\n".encode(), name)
         assert response.status_code == 201, (name, response.get_json())
         shown = response.get_json()["name"]
         assert shown and len(shown) <= 200 and shown.isprintable(), shown

@@ -233,7 +233,7 @@ def test_the_openapi_document_describes_the_ontology_endpoints(openapi):
 def test_the_same_file_uploaded_twice_is_listed_once(client, app):
     first = upload(client, TURTLE, "a.ttl")
     assert first.status_code == 201
-    again = upload(client, TURTLE, "a-copy.ttl")
+    again = upload(client, TURTLE, "a.ttl")
     assert again.status_code == 200 and again.get_json() == first.get_json()
     assert ids(client) == ["mixing", first.get_json()["id"]]
     other = app.test_client()  # another session's upload of the same bytes is its own, as it may delete it

@@ -298,10 +298,11 @@ def test_the_listed_count_of_classes_is_the_number_of_class_nodes(store, name):
 
 def test_the_same_bytes_among_ones_own_uploads_give_the_record_already_kept(store):
     first = store.add(TURTLE, filename="first.ttl")
-    again = store.add(TURTLE, filename="renamed.ttl", among=[first.id])
+    again = store.add(TURTLE, filename="first.ttl", among=[first.id])
     assert again == first
     assert [r.id for r in store.list()] == ["mixing", first.id]
     other = store.add(TURTLE, filename="first.ttl", among=[])  # not among the ids given: its own upload
     assert other.id != first.id
     changed = store.add(TURTLE + b":c a :B .\n", filename="first.ttl", among=[first.id, other.id])
-    assert changed.id not in (first.id, other.id) and len(store.list()) == 4
+    renamed = store.add(TURTLE, filename="second.ttl", among=[first.id, other.id])  # another file, as named
+    assert len({first.id, other.id, changed.id, renamed.id}) == 4 and len(store.list()) == 5

@@ -201,16 +201,16 @@ class OntologyStore:
     def add(self, data: bytes, *, filename: str | None = None, among: Iterable[str] = ()) -> Record:
         """Parse and keep an upload under a new id; the loading module's errors for bad input.
 
-        When the same bytes were uploaded before under one of the ids among, that record is
-        returned instead, and nothing is added.
+        When the same file (the same bytes under the same name) was uploaded before under one of
+        the ids among, that record is returned instead, and nothing is added.
         """
-        digest = hashlib.sha256(data).hexdigest()
+        digest, name = hashlib.sha256(data).hexdigest(), _display_name(filename)
         for known in dict.fromkeys(among):
             try:
                 record = self.get(known) if known != BUNDLED_ID else None
             except OntologyNotFoundError:
                 continue
-            if record is not None and record.sha256 == digest:
+            if record is not None and record.sha256 == digest and record.name == name:
                 return record
         loaded = load_bytes(data, filename=filename)
         index = TripleIndex(loaded.columns if loaded.columns is not None else loaded.triples)
@@ -218,7 +218,7 @@ class OntologyStore:
             id = secrets.token_urlsafe(16)
             if not (self.root / id).exists():
                 break
-        meta = _meta(id, _display_name(filename), loaded, _now(), index) | {"source_sha256": digest}
+        meta = _meta(id, name, loaded, _now(), index) | {"source_sha256": digest}
         self._write_folder(id, {"source": data}, loaded.triples, meta)
         record = Record._from_meta(meta)
         self._cache.put(f"{id}@{record.created}", tuple(loaded.triples))  # its graph is asked for next
