@@ -281,49 +281,56 @@ class _Builder:
         self.count = count
 
     def _index_rows(self, index) -> None:
-        """The same indexes from a TripleIndex's rows, which hold only the triples the graph uses."""
+        """The same indexes from a TripleIndex's rows, which hold only the triples the graph uses,
+        split by predicate with numpy so that each kind of row is read by a loop of its own."""
+        import numpy as np  # only here: graph.py is imported where numpy's start-up is not wanted
+
         terms, names, ids = index.terms, index.predicates, index._pred
-        t_type, t_sub, t_eq, t_label, t_pref, t_comment, t_def, t_subprop = (
-            ids[p] for p in (TYPE, SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY))
-        expression = frozenset(ids[p] for p in EXPRESSION_PREDICATES)
-        types, blanks, labels, prefs, comments = self.types, self.blank, self.labels, self.pref, self.comments
-        sub_append, eq_append, subprop_append = self.sub.append, self.eq.append, self.subprops.append
         keys = ["_:b%d" % i if v is None else v for i, v in enumerate(terms)]  # noqa: UP031 - a hot loop
-        for s_id, p, o_id in zip(index._s_list, index._p_list, index._o_list, strict=True):
-            s = terms[s_id]
-            o = keys[o_id]
-            if s is None:
-                if p in expression:
-                    props = blanks.get(keys[s_id])
-                    if props is None:
-                        props = blanks[keys[s_id]] = {}
-                    values = props.get(names[p])
-                    if values is None:
-                        props[names[p]] = [o]
-                    else:
-                        values.append(o)
-            elif p == t_type:
-                if type(o) is str and terms[o_id] is not None:
-                    known = types.get(s)
-                    if known is None:
-                        types[s] = {o}
-                    else:
-                        known.add(o)
-                    if o == _ONTOLOGY:
-                        self.ontology_iris.append(s)
-            elif p == t_sub:
-                sub_append((s, o))
-            elif p == t_eq:
-                eq_append((s, o))
-            elif type(o) is not str:
-                if p == t_label:
-                    labels[s].append(o)
-                elif p == t_pref:
-                    prefs[s].append(o)
-                elif p == t_comment or (p == t_def and s not in comments):
-                    comments[s] = o.value
-            elif p == t_subprop and terms[o_id] is not None:
-                subprop_append((s, o))
+        s_col, p_col, o_col, blank = index.s, index.p, index.o, index.blank
+        named_s = ~blank[s_col]
+
+        def rows(mask):
+            return zip(s_col[mask].tolist(), o_col[mask].tolist(), strict=True)
+
+        expression = np.isin(p_col, [ids[p] for p in EXPRESSION_PREDICATES]) & ~named_s
+        blanks = self.blank
+        for s_id, p, o_id in zip(s_col[expression].tolist(), p_col[expression].tolist(), o_col[expression].tolist(),
+                                 strict=True):
+            props = blanks.get(keys[s_id])
+            if props is None:
+                props = blanks[keys[s_id]] = {}
+            values = props.get(names[p])
+            if values is None:
+                props[names[p]] = [keys[o_id]]
+            else:
+                values.append(keys[o_id])
+        types = self.types
+        for s_id, o_id in rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
+            o = terms[o_id]
+            if type(o) is str:
+                known = types.get(terms[s_id])
+                if known is None:
+                    types[terms[s_id]] = {o}
+                else:
+                    known.add(o)
+                if o == _ONTOLOGY:
+                    self.ontology_iris.append(terms[s_id])
+        self.sub = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[SUBCLASS]) & named_s)]
+        self.eq = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[EQUIVALENT]) & named_s)]
+        literal = np.fromiter((type(v) is not str and v is not None for v in terms), dtype=bool, count=len(terms))
+        literal_o = literal[o_col] & named_s
+        for pred, pool in ((LABEL, self.labels), (PREF_LABEL, self.pref)):
+            for s_id, o_id in rows((p_col == ids[pred]) & literal_o):
+                pool[terms[s_id]].append(terms[o_id])
+        # as the one loop over the triples had it: the last rdfs:comment, else the first definition
+        comments = self.comments
+        for s_id, o_id in rows((p_col == ids[IAO_DEFINITION]) & literal_o):
+            comments.setdefault(terms[s_id], terms[o_id].value)
+        for s_id, o_id in rows((p_col == ids[COMMENT]) & literal_o):
+            comments[terms[s_id]] = terms[o_id].value
+        self.subprops = [(terms[s_id], terms[o_id]) for s_id, o_id in rows((p_col == ids[SUBPROPERTY]) & named_s
+                                                                           & ~blank[o_col] & ~literal[o_col])]
         self.count = index.triples
 
     # ------------------------------------------------------------------ labels
@@ -548,7 +555,7 @@ class _Builder:
                 continue
             value = b[pred][0]
             on = (b.get(OWL + "onClass") or b.get(OWL + "onDataRange") or [None])[0]
-            data = self.types.get(prop, set()) & {OWL + "DatatypeProperty"} != set() or OWL + "onDataRange" in b
+            data = OWL + "DatatypeProperty" in self.types.get(prop, ()) or OWL + "onDataRange" in b
             parts = [link, f"{rvar} owl:onProperty {_iri(prop)} ."]
             if word in ("min", "max", "exactly"):
                 label = f"{prop_label} {word} {value.value if isinstance(value, ox.Literal) else value}"

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 
+import numpy as np
+
 from .graph import THING, OntologyGraph
 
 __all__ = ["radial_layout", "focus_layout"]
@@ -103,7 +105,15 @@ def radial_layout(graph: OntologyGraph) -> dict[str, tuple[float, float]]:
             break
     for i, node_id in enumerate(pending):
         pos[node_id] = (-ring + 30.0 * (i % 40), -ring - 30.0 * (i // 40))
-    return {k: (round(x, 1), round(y, 1)) for k, (x, y) in pos.items()}
+    return _rounded(pos)
+
+
+def _rounded(pos: dict[str, tuple[float, float]]) -> dict[str, tuple[float, float]]:
+    """The positions to a tenth of a pixel, rounded at once rather than one call per coordinate."""
+    if not pos:
+        return {}
+    xy = np.round(np.array(list(pos.values()), dtype=np.float64), 1).tolist()
+    return dict(zip(pos, map(tuple, xy), strict=True))
 
 
 ROW = 160.0  # vertical distance between the rows of a neighbourhood
@@ -147,7 +157,7 @@ def focus_layout(graph: OntologyGraph, focus: str) -> dict[str, tuple[float, flo
         pos[node_id] = (x, (row - (min(PER_ROW, (len(rest) + 1) // 2) - 1) / 2) * ROW * 0.6)
         placed.add(node_id)
     _satellites(graph, pos)
-    return {k: (round(x, 1), round(y, 1)) for k, (x, y) in pos.items()}
+    return _rounded(pos)
 
 
 def _levels(start: str, links: dict[str, list[str]], nodes: dict) -> list[list[str]]:
