@@ -61,16 +61,17 @@ def run_project(path: Path) -> dict:
     warm = (ROOT / "ontology" / "mixing.owl").read_bytes()  # a running server has read a file before
     explorer.get(store.add(warm, filename="mixing.owl").id).graph_json()
     data = path.read_bytes()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     record = store.add(data, filename=path.name)
     t1 = time.perf_counter()
     explored = explorer.get(record.id)
     body = explored.graph_json()
-    t2 = time.perf_counter()
+    c2, t2 = time.process_time(), time.perf_counter()
     graph = json.loads(body)
     store.delete(record.id)
     explorer.forget(record.id)
-    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": record.stats["triples"],
+    return {"seconds": t2 - t0, "cpu_s": c2 - c0, "parse_s": t1 - t0, "graph_s": t2 - t1,
+            "triples": record.stats["triples"],
             "nodes": len(graph["nodes"]), "edges": len(graph["edges"]), "json_bytes": len(body),
             "format": record.format, "partial": graph["partial"]}
 
@@ -88,7 +89,7 @@ def run_baseline(path: Path) -> dict:
              (OWL.minQualifiedCardinality, "min"), (OWL.maxQualifiedCardinality, "max"),
              (OWL.qualifiedCardinality, "exactly"), (OWL.minCardinality, "min"), (OWL.maxCardinality, "max"),
              (OWL.cardinality, "exactly"))
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     g = rdflib.Graph()
     try:
         g.parse(path, format=fmt)
@@ -155,8 +156,8 @@ def run_baseline(path: Path) -> dict:
             else:
                 edges.append({"from": named(s), "to": named(o), "label": relation})
     body = json.dumps({"nodes": list(nodes.values()), "edges": edges})
-    t2 = time.perf_counter()
-    return {"seconds": t2 - t0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g), "nodes": len(nodes),
+    c2, t2 = time.process_time(), time.perf_counter()
+    return {"seconds": t2 - t0, "cpu_s": c2 - c0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g), "nodes": len(nodes),
             "edges": len(edges), "json_bytes": len(body)}
 
 
@@ -165,10 +166,10 @@ def run_rdflib_parse(path: Path) -> dict:
     import rdflib
 
     rdflib.Graph().parse(ROOT / "ontology" / "mixing.owl", format="xml")
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     g = rdflib.Graph()
     g.parse(path, format=rdflib.util.guess_format(str(path)) or "xml")
-    return {"seconds": time.perf_counter() - t0, "triples": len(g)}
+    return {"seconds": time.perf_counter() - t0, "cpu_s": time.process_time() - c0, "triples": len(g)}
 
 
 def run_huge(path: Path) -> dict:
@@ -180,7 +181,7 @@ def run_huge(path: Path) -> dict:
     client = app.test_client()
     client.get("/api/ontologies/mixing/graph")  # warm
     data = path.read_bytes()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), path.name)},
                            content_type="multipart/form-data")
     t1 = time.perf_counter()
@@ -196,20 +197,22 @@ def run_huge(path: Path) -> dict:
     hood = client.get(f"/api/ontologies/{record['id']}/graph", query_string={"focus": root["id"], "depth": 1})
     assert hood.status_code == 200, hood.get_json()
     hood = hood.get_json()
-    t3 = time.perf_counter()
+    c3, t3 = time.process_time(), time.perf_counter()
     rng = random.Random(7)
-    times = []
+    times, sizes = [], []
     for i in rng.sample(range(HUGE_CLASSES), NEIGHBOURHOODS):
         focus = f"http://example.org/synthetic#C{i}"
         s = time.perf_counter()
         answer = client.get(f"/api/ontologies/{record['id']}/graph", query_string={"focus": focus, "depth": 1})
         times.append(time.perf_counter() - s)
+        sizes.append(len(answer.get_json()["nodes"]))
         assert answer.status_code == 200, answer.get_json()
     times.sort()
-    return {"upload_s": t1 - t0, "top_s": t2 - t1, "root_s": t3 - t2, "seconds": t3 - t0,
+    return {"upload_s": t1 - t0, "top_s": t2 - t1, "root_s": t3 - t2, "seconds": t3 - t0, "cpu_s": c3 - c0,
             "triples": record["stats"]["triples"], "classes": record["stats"]["classes"],
             "top_nodes": len(top["nodes"]), "root_nodes": len(hood["nodes"]), "root": root["label"],
             "hood_median_ms": 1000 * statistics.median(times), "hood_p95_ms": 1000 * times[int(0.95 * len(times)) - 1],
+            "hood_nodes_median": statistics.median(sizes),
             "bytes": path.stat().st_size}
 
 
@@ -314,7 +317,9 @@ def main(argv=None) -> int:
 
     print("upload + whole graph: project (store, index, graph, layout, JSON) beside the rdflib way "
           "(parse, triple matching, compact expressions)")
-    print(f"{'ontology':38}{'triples':>9}{'project':>10}{'baseline':>10}{'ratio':>8}{'proj MB':>9}{'base MB':>9}"
+    print("(wall seconds; in brackets CPU seconds of the process, which other work on the machine inflates less;"
+          " the ratio is of CPU seconds)")
+    print(f"{'ontology':36}{'triples':>8}{'project':>17}{'baseline':>17}{'ratio':>7}{'proj MB':>8}{'base MB':>8}"
           "  nodes/edges (project)")
     results = {}
     for name, path, baseline_path in cases:
@@ -325,28 +330,28 @@ def main(argv=None) -> int:
         if "error" in project:
             print(f"{name:38} project failed: {project['error']}")
             continue
-        base_s = baseline.get("seconds")
-        ratio = f"{base_s / project['seconds']:7.1f}x" if base_s else "    n/a"
-        base_txt = f"{base_s:9.3f}s" if base_s else "    (n/a)"
+        base_s = baseline.get("cpu_s")
+        ratio = f"{base_s / project['cpu_s']:6.1f}x" if base_s else "   n/a"
+        base_txt = f"{baseline['seconds']:7.2f}s ({base_s:6.2f})" if base_s else "            (n/a)"
         note = "" if baseline_path is None else "  (baseline on the RDF/XML conversion)"
         partial = "  (partial: too big to build whole)" if project.get("partial") else ""
-        print(f"{name:38}{project['triples']:>9}{project['seconds']:9.3f}s{base_txt}{ratio}"
-              f"{project['peak_mb']:9.0f}{baseline.get('peak_mb', 0):9.0f}"
+        print(f"{name:36}{project['triples']:>8}{project['seconds']:7.2f}s ({project['cpu_s']:6.2f}){base_txt}{ratio}"
+              f"{project['peak_mb']:8.0f}{baseline.get('peak_mb', 0):8.0f}"
               f"  {project['nodes']}/{project['edges']}{note}{partial}")
 
     goals = []
     for case in (CDNO_OFN, CDNO_RDF):
         p, b = results[case]
-        if "seconds" in p and "seconds" in b:
+        if "cpu_s" in p and "cpu_s" in b:
             goals.append((f"{case}: upload + whole graph at least 10x faster than the rdflib way "
-                          f"({p['seconds']:.3f} s against {b['seconds']:.3f} s, {b['seconds'] / p['seconds']:.1f}x)",
-                          b["seconds"] / p["seconds"] >= 10))
+                          f"({p['cpu_s']:.3f} s against {b['cpu_s']:.3f} s of CPU, {b['cpu_s'] / p['cpu_s']:.1f}x)",
+                          b["cpu_s"] / p["cpu_s"] >= 10))
     goal_case = "HPO, first terms (real, RDF/XML)"
     if goal_case not in results:
         goal_case = "synthetic FoodOn-like 4.1k classes"
     mid_p, _ = results[goal_case]
-    goals.append((f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s)",
-                  mid_p["seconds"] < 0.5))
+    goals.append((f"{mid_p['triples']}-triple RDF/XML ({goal_case}) in under 0.5 s ({mid_p['seconds']:.3f} s, "
+                  f"{mid_p['cpu_s']:.3f} s CPU)", mid_p["seconds"] < 0.5))
     real = {name: results[name][0] for name in REAL if name in results and "parse_s" in results[name][0]}
     if real:
         slowest = max(real, key=lambda name: real[name]["parse_s"])
@@ -358,7 +363,8 @@ def main(argv=None) -> int:
     if not args.quick:
         big_p, big_b = results[BIG]
         goals += [
-            (f"{big_p['triples']} triples in under 10 s ({big_p['seconds']:.2f} s)", big_p["seconds"] < 10),
+            (f"{big_p['triples']} triples in under 10 s ({big_p['seconds']:.2f} s, {big_p['cpu_s']:.2f} s CPU)",
+             big_p["seconds"] < 10),
             (f"under 2 GB peak memory ({big_p['peak_mb']:.0f} MB)", big_p["peak_mb"] < 2048),
         ]
         huge = huge_turtle(folder)
@@ -373,15 +379,16 @@ def main(argv=None) -> int:
             print(f"  upload (POST /api/ontologies)          {h['upload_s']:7.2f} s")
             print(f"  top of the hierarchy (GET /graph)      {h['top_s']:7.2f} s   {h['top_nodes']} nodes")
             print(f"  root's neighbourhood (?focus={h['root']}) {h['root_s']:7.3f} s   {h['root_nodes']} nodes")
-            print(f"  usable view, from choosing the file    {h['seconds']:7.2f} s   peak {h['peak_mb']:.0f} MB")
+            print(f"  usable view, from choosing the file    {h['seconds']:7.2f} s   ({h['cpu_s']:.2f} s CPU)"
+                  f"   peak {h['peak_mb']:.0f} MB")
             print(f"  {NEIGHBOURHOODS} neighbourhoods (depth 1)        median {h['hood_median_ms']:.1f} ms, "
-                  f"p95 {h['hood_p95_ms']:.1f} ms")
+                  f"p95 {h['hood_p95_ms']:.1f} ms, median {h['hood_nodes_median']:.0f} nodes")
             if "seconds" in base:
-                print(f"  baseline: rdflib's parse alone         {base['seconds']:7.2f} s   peak {base['peak_mb']:.0f} MB"
-                      f"   ratio {base['seconds'] / h['seconds']:.1f}x")
+                print(f"  baseline: rdflib's parse alone         {base['seconds']:7.2f} s   ({base['cpu_s']:.2f} s CPU)"
+                      f"   peak {base['peak_mb']:.0f} MB   ratio {base['cpu_s'] / h['cpu_s']:.1f}x (CPU)")
             goals += [
-                (f"100k classes: upload, top and root's neighbourhood within 10 s ({h['seconds']:.2f} s)",
-                 h["seconds"] < 10),
+                (f"100k classes: upload, top and root's neighbourhood within 10 s ({h['seconds']:.2f} s, "
+                 f"{h['cpu_s']:.2f} s CPU)", h["seconds"] < 10),
                 (f"100k classes: a neighbourhood in milliseconds (p95 {h['hood_p95_ms']:.1f} ms, under 100 ms)",
                  h["hood_p95_ms"] < 100),
                 (f"100k classes: under 2 GB peak memory ({h['peak_mb']:.0f} MB)", h["peak_mb"] < 2048),
