@@ -157,7 +157,8 @@ def run_baseline(path: Path) -> dict:
                 edges.append({"from": named(s), "to": named(o), "label": relation})
     body = json.dumps({"nodes": list(nodes.values()), "edges": edges})
     c2, t2 = time.process_time(), time.perf_counter()
-    return {"seconds": t2 - t0, "cpu_s": c2 - c0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g), "nodes": len(nodes),
+    return {"seconds": t2 - t0, "cpu_s": c2 - c0, "parse_s": t1 - t0, "graph_s": t2 - t1, "triples": len(g),
+            "nodes": len(nodes),
             "edges": len(edges), "json_bytes": len(body)}
 
 

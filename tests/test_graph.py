@@ -358,8 +358,9 @@ def test_generated_ontologies_keep_the_invariants(axioms, hierarchy):
 
 
 def _ttl(text: str) -> list[ox.Triple]:
-    prefixes = ("@prefix owl: <http://www.w3.org/2002/07/owl#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> ."
-                " @prefix obo: <http://purl.obolibrary.org/obo/> . @prefix : <http://x.org/o#> .\n")
+    prefixes = ("@prefix owl: <http://www.w3.org/2002/07/owl#> . "
+                "@prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> . "
+                "@prefix obo: <http://purl.obolibrary.org/obo/> . @prefix : <http://x.org/o#> .\n")
     return list(ox.parse(prefixes + text, format=ox.RdfFormat.TURTLE))
 
 
@@ -419,6 +420,7 @@ def test_the_graph_from_the_index_made_while_reading_is_the_graph_from_the_tripl
     loaded = load_bytes(path.read_bytes(), filename=path.name)
     from_triples = build_graph(loaded.triples)
     from_index = build_graph(TripleIndex(loaded.columns))
-    assert {n.id: n.to_vis() for n in from_index.nodes.values()} == {n.id: n.to_vis() for n in from_triples.nodes.values()}
+    assert {n.id: n.to_vis() for n in from_index.nodes.values()} == {
+        n.id: n.to_vis() for n in from_triples.nodes.values()}
     assert sorted(e.id for e in from_index.edges) == sorted(e.id for e in from_triples.edges)
     assert from_index.groups == from_triples.groups and from_index.stats == from_triples.stats

@@ -264,7 +264,7 @@ LEAF = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> .
 :Parfait a owl:Class ; rdfs:subClassOf [ a owl:Restriction ; owl:onProperty :hasPart ; owl:someValuesFrom :Yogurt ] .
 :Milk a owl:Class . :Part a owl:Class . :Unrelated a owl:Class .
 """
-O = "http://x.org/o#"
+X = "http://x.org/o#"
 
 
 @pytest.fixture(scope="module")
@@ -273,11 +273,11 @@ def leaf():
 
 
 def _edges(part: dict) -> set[tuple[str, str, str]]:
-    return {(e["from"].removeprefix(O), e["label"], e["to"].removeprefix(O)) for e in part["edges"]}
+    return {(e["from"].removeprefix(X), e["label"], e["to"].removeprefix(X)) for e in part["edges"]}
 
 
 def test_a_classs_neighbourhood_holds_its_parent_restrictions_children_and_incoming_references(leaf):
-    part = leaf.around(O + "Yogurt", depth=1)
+    part = leaf.around(X + "Yogurt", depth=1)
     edges = _edges(part)
     assert ("Yogurt", "subClassOf", "Food") in edges  # its parent
     assert ("GreekYogurt", "subClassOf", "Yogurt") in edges  # its child
@@ -285,12 +285,12 @@ def test_a_classs_neighbourhood_holds_its_parent_restrictions_children_and_incom
     assert ("Parfait", "hasPart some", "Yogurt") in edges  # a class whose expression names it
     assert ("Food", "hasPart some", "Part") in edges  # the parent's own restriction
     assert ("Food", "subClassOf", "Thing2") in edges  # the path up to the root
-    assert O + "Unrelated" not in {n["id"] for n in part["nodes"]}
+    assert X + "Unrelated" not in {n["id"] for n in part["nodes"]}
 
 
 def test_a_neighbourhood_is_laid_out_around_its_focus(leaf):
-    part = leaf.around(O + "Yogurt", depth=1)
-    at = {n["id"].removeprefix(O): (n["x"], n["y"]) for n in part["nodes"]}
+    part = leaf.around(X + "Yogurt", depth=1)
+    at = {n["id"].removeprefix(X): (n["x"], n["y"]) for n in part["nodes"]}
     assert at["Yogurt"] == (0, 0)
     assert at["Food"][1] < 0 and at["Thing2"][1] < at["Food"][1]  # parents above, theirs higher
     assert at["GreekYogurt"][1] > 0  # children below

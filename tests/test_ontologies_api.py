@@ -258,4 +258,5 @@ def test_the_neighbourhood_of_a_leaf_of_the_bundled_ontology_has_its_parent_abov
     assert at[yogurt] == (0, 0) and at[parent][1] < 0
     assert any(e["from"] == yogurt and e["to"] == parent and e["label"] == "subClassOf" for e in body["edges"])
     # and up to the root: semi-liquid ingredient, wet ingredient, ingredient
-    assert {"http://www.ease-crc.org/ont/mixing#WetIngredient", "http://www.ease-crc.org/ont/mixing#Ingredient"} <= set(at)
+    mix = "http://www.ease-crc.org/ont/mixing#"
+    assert {mix + "WetIngredient", mix + "Ingredient"} <= set(at)

@@ -1057,7 +1057,7 @@ _PREDICATE_NODES = {ox.NamedNode(p): i for p, i in _PREDICATE_IDS.items()}
 @dataclass
 class _Read:
     triples: list[ox.Triple]
-    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]  # blank node -> those it links to, with the level each adds
+    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]  # blank node -> those it links to, and levels added
     ontology_iri: str | None
     imports: list[str]
     columns: Columns

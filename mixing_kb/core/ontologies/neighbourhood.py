@@ -7,17 +7,14 @@ from __future__ import annotations
 import threading
 from array import array
 from collections.abc import Iterable
-from typing import Any
 
 import numpy as np
 import pyoxigraph as ox
 
 from ..errors import RequestError
-from ..namespaces import OWL, RDF, RDFS, XSD
+from ..namespaces import OWL
 from .graph import (
-    _RELEVANT,
     CLASS_TYPES,
-    DATATYPE_PREFIXES as _DATATYPES,
     EQUIVALENT,
     FIRST,
     LABEL,
@@ -32,6 +29,7 @@ from .graph import (
     OntologyGraph,
     _Builder,
 )
+from .graph import DATATYPE_PREFIXES as _DATATYPES
 from .layout import focus_layout, radial_layout
 from .loading import _PREDICATE_IDS, Columns, paused_gc, read_columns
 from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes

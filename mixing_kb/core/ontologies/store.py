@@ -268,7 +268,8 @@ class OntologyStore:
         if not fresh:
             loaded = load_bytes(source, filename=self.bundled.name)
             created = _iso(datetime.fromtimestamp(info.st_mtime, UTC))
-            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created, TripleIndex(loaded.columns or loaded.triples)) | {
+            index = TripleIndex(loaded.columns or loaded.triples)
+            meta = _meta(BUNDLED_ID, self.bundled.name, loaded, created, index) | {
                 "source_sha256": digest, "version": _META_VERSION}
             with storage_errors():
                 folder.mkdir(exist_ok=True)
