@@ -326,7 +326,7 @@ def test_uncached_graph_builds_past_their_queue_are_refused_while_cached_ones_an
             status, _, record = _upload(url, generate(800, seed=seed), f"big-{seed}.owl")
             assert status == 201, record
             ids.append(record["id"])
-        entered, go = _gate(app.extensions["ontology_store"], "triples")  # a build's first step
+        entered, go = _gate(app.extensions["ontology_store"], "index")  # a build's first step
 
         def build(ontology_id: str) -> None:
             answers.append(_call(f"{url}/api/ontologies/{ontology_id}/graph"))

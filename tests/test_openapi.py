@@ -46,8 +46,9 @@ REAL: dict = {}
 SEEN: collections.Counter = collections.Counter()
 
 
-def _upload(client, name: str) -> str:
-    response = client.post("/api/ontologies", data={"file": (io.BytesIO(SMALL[name]), name)})
+def _upload(client, name: str, copy: int = 0) -> str:
+    data = SMALL[name] + (f"\n# copy {copy}\n".encode() if copy else b"")  # copies differ: the same file is kept once
+    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), name)})
     assert response.status_code == 201
     return response.get_json()["id"]
 
@@ -72,7 +73,7 @@ def fuzzed(tmp_path_factory):
     objects = client.get(f"{builder}/objects", query_string=query).get_json()["objects"]
     REAL.update(
         vocabulary=client.get("/api/vocabulary").get_json(), uploaded=_upload(client, "small.ofn"),
-        doomed=[_upload(client, "small.ttl") for _ in range(3)],  # for DELETE to find, once each
+        doomed=[_upload(client, "small.ttl", i + 1) for i in range(3)],  # for DELETE to find, once each
         subject=subject["id"], predicate=predicate, object=objects[0]["id"], simulations=[],
     )
     REAL["cookie"] = client.get_cookie("session").value  # the session that may delete what it uploaded

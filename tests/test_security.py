@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import threading
 from contextlib import contextmanager
@@ -45,8 +46,12 @@ def app(tmp_path):
     app.extensions["sparql_runner"].close()
 
 
+_UPLOADS = itertools.count()
+
+
 def _upload(client, **headers):
-    return client.post("/api/ontologies", data={"file": (io.BytesIO(TURTLE), "o.ttl")}, headers=headers)
+    data = TURTLE + f"# upload {next(_UPLOADS)}\n".encode()  # each its own file: the same file is kept once
+    return client.post("/api/ontologies", data={"file": (io.BytesIO(data), "o.ttl")}, headers=headers)
 
 
 def _files(folder) -> dict[str, bytes]:
