@@ -227,8 +227,20 @@ def one(kind: str, path: str, repeat: int) -> None:
     else:
         result = sorted(results, key=lambda r: r["seconds"])[len(results) // 2]  # the median run
         result["runs_s"] = [round(r["seconds"], 4) for r in results]
-    result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    result["peak_mb"] = _peak_mb()
     print(json.dumps(result))
+
+
+def _peak_mb() -> float:
+    """This process's peak RSS: VmHWM, which exec resets (ru_maxrss keeps the forking parent's peak)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def measure(kind: str, path: Path, repeat: int, timeout: int = 3600) -> dict:
