@@ -78,7 +78,8 @@ OPERATIONS = (
               description="The syntax is recognised by content first, file name second. owl:imports are listed, "
                           "never fetched; external entities and DTDs, parameter entities, entity bombs and nesting "
                           "over 64 levels are refused (422 unsafe_input). The id is unguessable; this client's "
-                          "session remembers it for the list."),
+                          "session remembers it for the list. The same file (bytes and name) uploaded again by "
+                          "this client answers 200 with the record already kept."),
     Operation("/api/ontologies", "get", "listOntologies",
               "The bundled mixing ontology, then the ontologies this client uploaded.",
               (200, "The ontologies, mixing first.", m.OntologyList)),
