@@ -244,9 +244,11 @@ if len(sys.argv) > 2:  # the largest file this process may write, to make its wr
     resource.setrlimit(resource.RLIMIT_FSIZE, (int(sys.argv[2]), int(sys.argv[2])))
 client = create_app({"TESTING": True, "INSTANCE_PATH": sys.argv[1]}).test_client()
 data = DEFAULT_ONTOLOGY.read_bytes()
+n = 0
 while True:
+    n += 1  # each upload a file of its own name: the same file again would be answered from the one kept
     print("posting", flush=True)
-    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), "mixing.owl")})
+    response = client.post("/api/ontologies", data={"file": (io.BytesIO(data), f"mixing-{n}.owl")})
     print(response.status_code, (response.get_json().get("id") or response.get_json()["error"]["code"]), flush=True)
     if len(sys.argv) > 2:
         break
