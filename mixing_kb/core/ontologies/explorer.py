@@ -22,7 +22,7 @@ from .entity import Details
 from .graph import OntologyGraph, build_graph
 from .hierarchy import Hierarchy
 from .layout import radial_layout
-from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, TripleIndex, skeleton
+from .neighbourhood import DEFAULT_LIMIT, Neighbourhood, PartQueryBuilder, skeleton
 from .query_builder import QueryBuilder
 from .search import ClassIndex
 
@@ -175,21 +175,14 @@ class Explorer:
 
     def _explore(self, ontology_id: str, key: tuple, record) -> Explored:
         groups = "mixing" if ontology_id == "mixing" else None
-        stats = getattr(record, "stats", None) or {}
         try:
-            if stats.get("triples", 0) <= self.max_triples:
-                triples = self.store.triples(ontology_id)
-                index = TripleIndex(triples)
-            else:  # read as a stream: the triples of a big ontology are never all in memory at once
-                triples = None
-                index = TripleIndex.read(self.store.ntriples_path(ontology_id))
+            # made at upload when this worker took it, else read as a stream (the store keeps the triples
+            # of small ontologies, and never holds all of a big one's at once)
+            index = self.store.index(ontology_id)
             if len(index) <= self.max_triples:
-                graph = build_graph(triples if triples is not None else self.store.triples(ontology_id),
-                                    groups=groups)
-                del triples
+                graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
                 return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
                                 key, self._json)
-            del triples
             classes = skeleton(index)
             hood = Neighbourhood(index, whole=classes)
             return Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key, self._json)

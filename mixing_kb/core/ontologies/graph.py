@@ -25,6 +25,7 @@ SUBCLASS, LABEL, COMMENT = RDFS + "subClassOf", RDFS + "label", RDFS + "comment"
 EQUIVALENT = OWL + "equivalentClass"
 THING, NOTHING = OWL + "Thing", OWL + "Nothing"
 PREF_LABEL = SKOS + "prefLabel"
+DATATYPE_PREFIXES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
 SUBPROPERTY = RDFS + "subPropertyOf"
 _ONTOLOGY = OWL + "Ontology"
 CLASS_TYPES = {OWL + "Class", RDFS + "Class"}
@@ -81,6 +82,23 @@ SPECIAL_GROUPS = {
     "other": "Other classes",
 }
 MAX_GENERIC_GROUPS = 12
+# The labels of upper-ontology classes that OBO files refer to as roots without importing their labels.
+_OBO = "http://purl.obolibrary.org/obo/"
+UPPER_LABELS = {_OBO + k: v for k, v in {
+    "BFO_0000001": "entity", "BFO_0000002": "continuant", "BFO_0000003": "occurrent",
+    "BFO_0000004": "independent continuant", "BFO_0000006": "spatial region", "BFO_0000008": "temporal region",
+    "BFO_0000015": "process", "BFO_0000016": "disposition", "BFO_0000017": "realizable entity",
+    "BFO_0000019": "quality", "BFO_0000020": "specifically dependent continuant", "BFO_0000023": "role",
+    "BFO_0000024": "fiat object part", "BFO_0000027": "object aggregate", "BFO_0000029": "site",
+    "BFO_0000030": "object", "BFO_0000031": "generically dependent continuant", "BFO_0000034": "function",
+    "BFO_0000040": "material entity", "BFO_0000141": "immaterial entity", "BFO_0000144": "process profile",
+    "BFO_0000145": "relational quality", "BFO_0000182": "history",
+    "CHEBI_23367": "molecular entity", "CHEBI_24431": "chemical entity", "CHEBI_36342": "subatomic particle",
+    "CHEBI_50906": "role", "PR_000000001": "protein", "NCBITaxon_1": "root", "NCBITaxon_131567": "cellular organisms",
+    "UBERON_0001062": "anatomical entity", "PATO_0000001": "quality", "IAO_0000030": "information content entity",
+    "ENVO_01000254": "environmental system", "OBI_0000011": "planned process", "UO_0000000": "unit",
+}.items()}
+MAX_LABEL = 60  # characters of a nested restriction's text shown on its node; the title has all of it
 
 
 _OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
@@ -184,7 +202,10 @@ class _Builder:
         self.subprops: list[tuple[str, str]] = []
         self.ontology_iris: list[str] = []
         self.count = 0
-        self._index(triples)
+        if hasattr(triples, "terms"):  # a TripleIndex (neighbourhood.py): its integer rows, not the triples
+            self._index_rows(triples)
+        else:
+            self._index(triples)
         self.g = OntologyGraph()
         self.edge_ids: set[str] = set()
 
@@ -259,6 +280,59 @@ class _Builder:
                 subprop_append((s, o))
         self.count = count
 
+    def _index_rows(self, index) -> None:
+        """The same indexes from a TripleIndex's rows, which hold only the triples the graph uses,
+        split by predicate with numpy so that each kind of row is read by a loop of its own."""
+        import numpy as np  # only here: graph.py is imported where numpy's start-up is not wanted
+
+        terms, names, ids = index.terms, index.predicates, index._pred
+        keys = ["_:b%d" % i if v is None else v for i, v in enumerate(terms)]  # noqa: UP031 - a hot loop
+        s_col, p_col, o_col, blank = index.s, index.p, index.o, index.blank
+        named_s = ~blank[s_col]
+
+        def rows(mask):
+            return zip(s_col[mask].tolist(), o_col[mask].tolist(), strict=True)
+
+        expression = np.isin(p_col, [ids[p] for p in EXPRESSION_PREDICATES]) & ~named_s
+        blanks = self.blank
+        for s_id, p, o_id in zip(s_col[expression].tolist(), p_col[expression].tolist(), o_col[expression].tolist(),
+                                 strict=True):
+            props = blanks.get(keys[s_id])
+            if props is None:
+                props = blanks[keys[s_id]] = {}
+            values = props.get(names[p])
+            if values is None:
+                props[names[p]] = [keys[o_id]]
+            else:
+                values.append(keys[o_id])
+        types = self.types
+        for s_id, o_id in rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
+            o = terms[o_id]
+            if type(o) is str:
+                known = types.get(terms[s_id])
+                if known is None:
+                    types[terms[s_id]] = {o}
+                else:
+                    known.add(o)
+                if o == _ONTOLOGY:
+                    self.ontology_iris.append(terms[s_id])
+        self.sub = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[SUBCLASS]) & named_s)]
+        self.eq = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[EQUIVALENT]) & named_s)]
+        literal = np.fromiter((type(v) is not str and v is not None for v in terms), dtype=bool, count=len(terms))
+        literal_o = literal[o_col] & named_s
+        for pred, pool in ((LABEL, self.labels), (PREF_LABEL, self.pref)):
+            for s_id, o_id in rows((p_col == ids[pred]) & literal_o):
+                pool[terms[s_id]].append(terms[o_id])
+        # as the one loop over the triples had it: the last rdfs:comment, else the first definition
+        comments = self.comments
+        for s_id, o_id in rows((p_col == ids[IAO_DEFINITION]) & literal_o):
+            comments.setdefault(terms[s_id], terms[o_id].value)
+        for s_id, o_id in rows((p_col == ids[COMMENT]) & literal_o):
+            comments[terms[s_id]] = terms[o_id].value
+        self.subprops = [(terms[s_id], terms[o_id]) for s_id, o_id in rows((p_col == ids[SUBPROPERTY]) & named_s
+                                                                           & ~blank[o_col] & ~literal[o_col])]
+        self.count = index.triples
+
     # ------------------------------------------------------------------ labels
 
     def label(self, iri: str) -> str:
@@ -273,6 +347,26 @@ class _Builder:
                         return lit.value
                 return pool[0].value
         return _local(iri)
+
+    def group_label(self, iri: str, members: Iterable[str] = ()) -> str:
+        """A readable name for the group under a top class, even when the file does not label that class."""
+        if iri in self.labels or iri in self.pref:
+            return self.label(iri)
+        known = UPPER_LABELS.get(iri)
+        if known:
+            return known
+        local = _local(iri)
+        # an imported root the file only refers to: named by the nearest labelled classes under it
+        level, seen = [iri], {iri}
+        for _ in range(6):
+            level = [c for p in level for c in self.g.children.get(p, ()) if c not in seen and not seen.add(c)]
+            named = sorted({self.label(c) for c in level if c in self.labels or c in self.pref}, key=str.casefold)
+            if named:
+                return f"{local} ({named[0]}{', …' if len(named) > 1 else ''})"
+            if not level or len(seen) > 10_000:
+                break
+        named = sorted({self.label(c) for c in members if c in self.labels or c in self.pref}, key=str.casefold)
+        return f"{local} ({named[0]}{', …' if len(named) > 1 else ''})" if named else local
 
     def property_label(self, iri: str) -> str:
         """A property's local name (hasMotion), or its label where the name is an opaque id (RO_0002162)."""
@@ -316,7 +410,7 @@ class _Builder:
         """A named filler: a class, a datatype (data restrictions) or an individual (hasValue)."""
         if iri in self.g.nodes:
             return self.g.nodes[iri]
-        if data or iri.startswith(XSD) or iri == RDFS + "Literal":
+        if data or iri.startswith(DATATYPE_PREFIXES):
             if iri in self.labels:
                 label = self.label(iri)
             else:
@@ -461,7 +555,7 @@ class _Builder:
                 continue
             value = b[pred][0]
             on = (b.get(OWL + "onClass") or b.get(OWL + "onDataRange") or [None])[0]
-            data = self.types.get(prop, set()) & {OWL + "DatatypeProperty"} != set() or OWL + "onDataRange" in b
+            data = OWL + "DatatypeProperty" in self.types.get(prop, ()) or OWL + "onDataRange" in b
             parts = [link, f"{rvar} owl:onProperty {_iri(prop)} ."]
             if word in ("min", "max", "exactly"):
                 label = f"{prop_label} {word} {value.value if isinstance(value, ox.Literal) else value}"
@@ -521,8 +615,10 @@ class _Builder:
         nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
         var = "?x_" + nid[2:10]
         if nid not in self.g.nodes:
-            # A restriction whose filler is itself a restriction: shown as an AND of that one restriction.
-            self.g.nodes[nid] = Node(nid, "AND", "expression", "expression", None, f"AND\n{canon}", var)
+            # A restriction whose filler is itself a restriction: a node named as that restriction.
+            text = canon[1:-1] if canon.startswith("(") and canon.endswith(")") else canon
+            label = text if len(text) <= MAX_LABEL else text[:MAX_LABEL - 1] + "…"
+            self.g.nodes[nid] = Node(nid, label, "expression", "expression", None, text, var)
             self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
             self.restriction(self.g.nodes[nid], "filler", filler, depth + 1)
         return self.g.nodes[nid]
@@ -656,7 +752,12 @@ class _Builder:
             names = {t: f"top:{_hash(t)}" for t in biggest}
             for node in classes:
                 node.group = names.get(top_of[node.id], "other")
-            g.groups = {names[t]: {"label": self.label(t), "iri": t, "classes": tops[t]} for t in biggest}
+            members = defaultdict(list)
+            for node_id, top in top_of.items():
+                if top in names:
+                    members[top].append(node_id)
+            g.groups = {names[t]: {"label": self.group_label(t, members[t]), "iri": t, "classes": tops[t]}
+                        for t in biggest}
         used = {n.group for n in g.nodes.values()}
         for name, text in SPECIAL_GROUPS.items():
             if name in used and name not in g.groups:

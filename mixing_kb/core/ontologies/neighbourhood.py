@@ -7,15 +7,13 @@ from __future__ import annotations
 import threading
 from array import array
 from collections.abc import Iterable
-from typing import Any
 
 import numpy as np
 import pyoxigraph as ox
 
 from ..errors import RequestError
-from ..namespaces import OWL, RDF, RDFS, XSD
+from ..namespaces import OWL
 from .graph import (
-    _RELEVANT,
     CLASS_TYPES,
     EQUIVALENT,
     FIRST,
@@ -31,7 +29,9 @@ from .graph import (
     OntologyGraph,
     _Builder,
 )
-from .layout import radial_layout
+from .graph import DATATYPE_PREFIXES as _DATATYPES
+from .layout import focus_layout, radial_layout
+from .loading import _PREDICATE_IDS, Columns, paused_gc, read_columns
 from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes
 
 __all__ = ["TripleIndex", "Neighbourhood", "PartQueryBuilder", "skeleton", "DEFAULT_LIMIT"]
@@ -47,68 +47,22 @@ BYTES_PER_LITERAL = 120
 _HIERARCHY = (SUBCLASS, EQUIVALENT)
 _BATCH = 2000  # classes whose parts are built at once when looking for the owners of expressions
 _ON_PROPERTY = OWL + "onProperty"
-_CLASS_FILLERS = (FIRST, OWL + "someValuesFrom", OWL + "allValuesFrom", OWL + "onClass", OWL + "complementOf")
-_DATATYPES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
+_CLASS_FILLERS = (OWL + "someValuesFrom", OWL + "allValuesFrom", OWL + "onClass", OWL + "complementOf")
+_INTERSECTION, _UNION = OWL + "intersectionOf", OWL + "unionOf"
+_ON_DATA_RANGE = OWL + "onDataRange"
+_DATA_PROPERTY = OWL + "DatatypeProperty"
 _NOT_NODES = {OWL + "onProperty", TYPE, REST}  # objects of these are properties, types, rdf:nil: never nodes
 
 
 class TripleIndex:
     """The triples that matter for the graph, as integer columns sorted by subject and by object."""
 
-    def __init__(self, triples: Iterable[ox.Triple]) -> None:
-        terms: list[Any] = []  # id -> IRI (str), Literal, or None for a blank node
-        named: dict[str, int] = {}
-        blanks: dict[str, int] = {}
-        preds: dict[str, int] = {p: i for i, p in enumerate(sorted(_RELEVANT))}
-        s_col, p_col, o_col = array("i"), array("h"), array("i")
-        s_add, p_add, o_add, t_add = s_col.append, p_col.append, o_col.append, terms.append
-        kind_named, kind_blank = ox.NamedNode, ox.BlankNode
-        relevant = _RELEVANT
-        count = literal_chars = 0
-        # The hot loop, once per triple: inlined, with plain dicts and arrays rather than lists of ints.
-        for t in triples:
-            count += 1
-            p = t.predicate.value
-            if p not in relevant:
-                continue
-            term: Any = t.subject
-            kind = type(term)
-            if kind is kind_named:
-                v = term.value
-                i = named.get(v)
-                if i is None:
-                    i = named[v] = len(terms)
-                    t_add(v)
-            elif kind is kind_blank:
-                v = term.value
-                i = blanks.get(v)
-                if i is None:
-                    i = blanks[v] = len(terms)
-                    t_add(None)
-            else:
-                continue
-            s_add(i)
-            p_add(preds[p])
-            term = t.object
-            kind = type(term)
-            if kind is kind_named:
-                v = term.value
-                i = named.get(v)
-                if i is None:
-                    i = named[v] = len(terms)
-                    t_add(v)
-            elif kind is kind_blank:
-                v = term.value
-                i = blanks.get(v)
-                if i is None:
-                    i = blanks[v] = len(terms)
-                    t_add(None)
-            else:
-                i = len(terms)
-                t_add(term)
-                literal_chars += len(term.value)
-            o_add(i)
-        blanks.clear()
+    def __init__(self, triples: Iterable[ox.Triple] | Columns) -> None:
+        """The index of triples, or of the Columns load_bytes made while reading them."""
+        columns = triples if isinstance(triples, Columns) else read_columns(triples)
+        terms, named, preds = columns.terms, columns.named, _PREDICATE_IDS
+        s_col, p_col, o_col = columns.s, columns.p, columns.o
+        count, literal_chars = columns.triples, columns.literal_chars
         self.triples = count
         self._literal_chars = literal_chars
         self.terms = terms
@@ -154,15 +108,30 @@ class TripleIndex:
                 + BYTES_PER_LITERAL * literals + self._literal_chars)
 
     def _classes(self) -> np.ndarray:
-        """Ids of the named classes: declared, or named on either side of subClassOf/equivalentClass."""
-        p, s, o, blank = self.p, self.s, self.o, self.blank
+        """Ids of the named classes, by the one definition the whole app counts with (docs/api.md):
+        an IRI declared owl:Class or rdfs:Class, named on either side of rdfs:subClassOf or
+        owl:equivalentClass, or named as a class in a class expression (a member of an
+        intersection or union, a complement, the filler of an object restriction); never
+        owl:Thing or owl:Nothing, datatypes, properties, or the members of owl:oneOf."""
+        p, s, o, blank, pred = self.p, self.s, self.o, self.blank, self._pred
         types = [self.named[t] for t in CLASS_TYPES if t in self.named]
-        declared = s[(p == self._pred[TYPE]) & np.isin(o, types)]
-        hier = (p == self._pred[SUBCLASS]) | (p == self._pred[EQUIVALENT])
+        declared = s[(p == pred[TYPE]) & np.isin(o, types)]
+        hier = (p == pred[SUBCLASS]) | (p == pred[EQUIVALENT])
         owners, targets = hier & ~blank[s], hier & ~blank[o]  # a subject with only expressions is a class too
-        # classes named only inside class expressions are class nodes too; datatypes are not
-        used = np.isin(p, [self._pred[q] for q in _CLASS_FILLERS]) & blank[s] & ~blank[o]
-        fillers = np.unique(o[used])
+        # the cells of intersection and union lists, followed along rdf:rest
+        cells = np.unique(o[((p == pred[_INTERSECTION]) | (p == pred[_UNION])) & blank[s] & blank[o]])
+        frontier, rest = cells, p == pred[REST]
+        while len(frontier):
+            frontier = np.setdiff1d(o[rest & np.isin(s, frontier) & blank[o]], cells)
+            cells = np.union1d(cells, frontier)
+        members = o[(p == pred[FIRST]) & np.isin(s, cells) & ~blank[o]]
+        # the restrictions on a data property, or on an inverse (which the graph leaves out), have no class
+        data_props = s[(p == pred[TYPE]) & (o == self.named.get(_DATA_PROPERTY, -1))]
+        on = p == pred[_ON_PROPERTY]
+        odd = s[on & (blank[o] | np.isin(o, data_props))]
+        odd = np.union1d(odd, s[p == pred[_ON_DATA_RANGE]])
+        filled = np.isin(p, [pred[q] for q in _CLASS_FILLERS]) & blank[s] & ~blank[o] & ~np.isin(s, odd)
+        fillers = np.unique(np.concatenate([members, o[filled]]))
         fillers = fillers[[not str(self.terms[f]).startswith(_DATATYPES) for f in fillers]]
         ids = np.unique(np.concatenate([declared, s[owners], o[targets], fillers]))
         ids = ids[~blank[ids]]
@@ -336,7 +305,8 @@ class Neighbourhood:
 
     def _answer(self, graph: OntologyGraph, *, over: int, **extra) -> dict:
         data = graph.to_vis()
-        positions = radial_layout(graph)
+        focus = extra.get("focus")
+        positions = focus_layout(graph, focus) if focus else radial_layout(graph)
         for node in data["nodes"]:
             xy = positions.get(node["id"])
             if xy is not None:
@@ -415,7 +385,26 @@ class Neighbourhood:
                     members[n] = level
                     nxt.append(n)
             frontier = nxt
+        # the paths up to the root, however far: the superclasses of the superclasses, above the focus
+        up, seen = [focus], {focus}
+        while up:
+            nxt = []
+            for c in up:
+                for sup in index.named_supers(c):
+                    if sup in seen or not index.is_class(sup):
+                        continue
+                    seen.add(sup)
+                    if sup not in members:
+                        if len(members) >= limit:
+                            missed.add(sup)  # counted, and the path above it too
+                        else:
+                            members[sup] = depth + 1  # not walked into: only the path
+                    nxt.append(sup)
+            up = nxt
         draw = {o: w for o, w in draw.items() if o in members}
+        for m, d in members.items():  # the classes at the edge bring their expressions too: a leaf's parent its own
+            if d <= depth and index.is_class(m):
+                draw.setdefault(m, None)
         explored = {m for m, d in members.items() if d < depth}
         graph = self._build(members, draw, explored)
         return self._answer(graph, over=len(missed - set(members)), focus=iri, depth=depth)
@@ -503,22 +492,27 @@ class PartQueryBuilder:
 
 def skeleton(index: TripleIndex) -> OntologyGraph:
     """Thing and the named classes with their labels, groups and hierarchy, for search: no expressions, no edges."""
+    with paused_gc():
+        return _skeleton(index)
+
+
+def _skeleton(index: TripleIndex) -> OntologyGraph:
     labeller = _Builder(())
     lab, pref = index._pred[LABEL], index._pred[PREF_LABEL]
     rows = (index.p == lab) | (index.p == pref)
-    for s, p, o in zip(index.s[rows], index.p[rows], index.o[rows], strict=True):
+    for s, p, o in zip(index.s[rows].tolist(), index.p[rows].tolist(), index.o[rows].tolist(), strict=True):
         value = index.terms[o]
         if isinstance(value, ox.Literal):
             (labeller.labels if p == lab else labeller.pref)[index.terms[s]].append(value)
     g = OntologyGraph()
     g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, None, None)
     terms = index.terms
-    for c in index.classes:
+    for c in index.classes.tolist():
         iri = terms[c]
         g.nodes[iri] = Node(iri, labeller.label(iri), "class", "other", iri, None, None)
     sub = index._pred[SUBCLASS]
     rows = (index.p == sub) & ~index.blank[index.o] & (index.o != index.s)
-    for s, o in zip(index.s[rows], index.o[rows], strict=True):
+    for s, o in zip(index.s[rows].tolist(), index.o[rows].tolist(), strict=True):
         child, parent = terms[s], terms[o]
         if child in g.nodes and parent in g.nodes and child != THING:
             g.parents[child].append(parent)
