@@ -211,7 +211,8 @@ def upload(browser, url: str, path: Path) -> dict:
                   "performance.clearResourceTimings()")
     start = time.perf_counter()
     page.get_by_test_id("upload").set_input_files(str(path))
-    page.wait_for_function("() => window.bench.ready.length > 0 && document.querySelector('[data-testid=progress]').hidden",
+    page.wait_for_function("() => window.bench.ready.length > 0"
+                           " && document.querySelector('[data-testid=progress]').hidden",
                            timeout=120_000, polling=20)
     wall = time.perf_counter() - start
     if errors:
@@ -320,7 +321,9 @@ DENSEST = """expr => {
   for (const id in pos) {
     const key = `${Math.floor(pos[id].x / 400)},${Math.floor(pos[id].y / 400)}`, count = (cells.get(key) || 0) + 1;
     cells.set(key, count);
-    if (count > best) { best = count; const [cx, cy] = key.split(',').map(Number); centre = { x: cx * 400 + 200, y: cy * 400 + 200 }; }
+    if (count > best) {
+      best = count; const [cx, cy] = key.split(',').map(Number); centre = { x: cx * 400 + 200, y: cy * 400 + 200 };
+    }
   }
   n.moveTo({ position: centre, scale: 1.0 });
 }"""
@@ -342,7 +345,8 @@ def interactions(page, expr: str, selector: str) -> dict:
     wheel: list[float] = []
     for start in ("fit", "dense"):
         if start == "fit":
-            page.evaluate("expr => (expr === 'page' ? window.graphView.network : window.network).fit({ animation: false })", expr)
+            page.evaluate("expr => (expr === 'page' ? window.graphView.network : window.network)"
+                          ".fit({ animation: false })", expr)
         else:
             page.evaluate(DENSEST, expr)
         page.mouse.move(cx, cy)
@@ -377,14 +381,16 @@ def fmt_times(values: list[float]) -> str:
 
 
 def page_redraws(browser, url: str, path: Path | None) -> dict:
-    """The page with the ontology at path (None: the bundled mixing graph): its overview's redraws, and the graph JSON."""
+    """The page with the ontology at path (None: the bundled mixing graph): its overview's redraws, and the graph
+    JSON."""
     context, page, errors = new_page(browser, url)
     page.goto("/")
     page.wait_for_selector(READY)
     if path is not None:
         page.evaluate("window.bench.ready = []")
         page.get_by_test_id("upload").set_input_files(str(path))
-        page.wait_for_function("() => window.bench.ready.length > 0 && document.querySelector('[data-testid=progress]').hidden",
+        page.wait_for_function("() => window.bench.ready.length > 0"
+                               " && document.querySelector('[data-testid=progress]').hidden",
                                timeout=120_000)
     stats = page.evaluate("({ nodes: window.graphView.data.nodes.length, edges: window.graphView.data.edges.length,"
                           " labelled: window.graphView.data.edges.filter(e => e.label).length })")
@@ -447,7 +453,8 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
     page.evaluate("window.bench.ready = []")
     start = time.perf_counter()
     page.get_by_test_id("upload").set_input_files(str(path))
-    page.wait_for_function("() => window.bench.ready.length > 0 && document.querySelector('[data-testid=progress]').hidden",
+    page.wait_for_function("() => window.bench.ready.length > 0"
+                           " && document.querySelector('[data-testid=progress]').hidden",
                            timeout=300_000, polling=20)
     graph_s = page.evaluate("(window.bench.ready[window.bench.ready.length - 1] - window.bench.change) / 1000")
     wall = time.perf_counter() - start
@@ -463,7 +470,8 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
     # the neighbourhood of a class near the root, then expand the classes in it by double-clicking them
     root = page.evaluate("""() => { const d = window.graphView.data, deg = {};
         const kind = new Map(d.nodes.map((n) => [n.id, n.kind]));
-        for (const e of d.edges) if ((e.kind === 'subClassOf' || e.kind === 'implicit') && kind.get(e.to) === 'class') deg[e.to] = (deg[e.to] || 0) + 1;
+        for (const e of d.edges) if ((e.kind === 'subClassOf' || e.kind === 'implicit') && kind.get(e.to) === 'class')
+          deg[e.to] = (deg[e.to] || 0) + 1;
         return Object.keys(deg).sort((a, b) => deg[b] - deg[a])[0]
           || d.nodes.find((n) => n.kind === 'class').id; }""")
     page.evaluate("id => window.graphView.focus(id)", root)
@@ -485,8 +493,8 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
             break
         tried.add(target["id"])
         # as a person would: zoomed in to the node (scale 1, in the middle), then the double-click on it
-        page.evaluate("id => window.graphView.network.moveTo({ position: window.graphView.network.getPositions([id])[id],"
-                      " scale: 1 })", target["id"])
+        page.evaluate("id => window.graphView.network.moveTo({"
+                      " position: window.graphView.network.getPositions([id])[id], scale: 1 })", target["id"])
         page.evaluate("window.graphView.metrics.expand = null")
         page.mouse.dblclick(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
         try:
@@ -588,7 +596,8 @@ def main(argv=None) -> int:
         pg, bs = r["page"], r["base"]
         st = pg["stats"]
         note = "" if bs["first_draw"] is not None else f"  (baseline: no first draw within {cap:.0f} s)"
-        note += "" if bs["first_draw"] is None or bs["stable"] is not None else f"  (baseline not stable after {cap:.0f} s)"
+        note += ("" if bs["first_draw"] is None or bs["stable"] is not None
+                 else f"  (baseline not stable after {cap:.0f} s)")
         print(f"  {name:24}{st['nodes']:>6}{st['edges']:>6}{st['labelled']:>7}   {fmt_times(pg['wheel'])}   "
               f"{fmt_times(bs['wheel'])}   {fmt_times(pg['drag'])}   {fmt_times(bs['drag'])}{note}")
     b = big_onto
@@ -602,8 +611,10 @@ def main(argv=None) -> int:
         print(f"  expansion, double-click → drawn: {len(b['expand'])} nodes, "
               f"p50 {pct(b['expand'], 0.5):.0f} ms, max {max(b['expand']):.0f} ms "
               f"(added {', '.join(str(a) for a in b['added'])} nodes)")
-    small = [v for name, r in seen.items() if not name.startswith("HPO") for v in r["page"]["wheel"] + r["page"]["drag"]]
-    large = [v for name, r in seen.items() if name.startswith("HPO") for v in r["page"]["wheel"] + r["page"]["drag"]]
+    small = [v for name, r in seen.items() if not name.startswith("HPO")
+             for v in r["page"]["wheel"] + r["page"]["drag"]]
+    large = [v for name, r in seen.items() if name.startswith("HPO")
+             for v in r["page"]["wheel"] + r["page"]["drag"]]
 
     ten_total = max(ten["total"], ten_again["total"])
     goals = [

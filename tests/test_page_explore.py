@@ -76,7 +76,8 @@ def on_screen(page, ids) -> dict[str, bool]:
     box = page.get_by_test_id("graph").bounding_box()
     points = page.evaluate("""ids => { const n = window.graphView.network, p = n.getPositions(ids);
         return Object.fromEntries(ids.map(id => [id, p[id] ? n.canvasToDOM(p[id]) : null])); }""", sorted(ids))
-    return {i: p is not None and 0 <= p["x"] <= box["width"] and 0 <= p["y"] <= box["height"] for i, p in points.items()}
+    return {i: p is not None and 0 <= p["x"] <= box["width"] and 0 <= p["y"] <= box["height"]
+            for i, p in points.items()}
 
 
 def node_point(page, node_id: str) -> tuple[float, float]:

@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pyoxigraph as ox
-import pytest
 from playwright.sync_api import expect
 
 from chromium import screenshot
@@ -80,7 +79,8 @@ def on_screen(page, ids) -> dict[str, bool]:
     box = page.get_by_test_id("graph").bounding_box()
     points = page.evaluate("""ids => { const n = window.graphView.network, p = n.getPositions(ids);
         return Object.fromEntries(ids.map(id => [id, p[id] ? n.canvasToDOM(p[id]) : null])); }""", list(ids))
-    return {i: p is not None and 0 <= p["x"] <= box["width"] and 0 <= p["y"] <= box["height"] for i, p in points.items()}
+    return {i: p is not None and 0 <= p["x"] <= box["width"] and 0 <= p["y"] <= box["height"]
+            for i, p in points.items()}
 
 
 def drawn_ids(page) -> set[str]:
@@ -140,7 +140,8 @@ def test_double_click_expands_a_node_and_collapse_removes_what_it_added(page):
     assert len(grandchildren) == 3
     assert not grandchildren & set(page.evaluate("window.graphView.data.nodes.map(n => n.id)"))
     page.mouse.dblclick(*node_point(page, CREAM))
-    page.wait_for_function("id => window.graphView.metrics.expand && window.graphView.metrics.expand.id === id", arg=CREAM)
+    page.wait_for_function("id => window.graphView.metrics.expand && window.graphView.metrics.expand.id === id",
+                           arg=CREAM)
     assert grandchildren <= neighbours(page, CREAM)
     assert all(on_screen(page, grandchildren).values())
     screenshot(page, "neighbourhood-expanded")
@@ -194,7 +195,8 @@ def test_the_edge_kind_filter_hides_subclass_edges_and_the_legend_and_status_fol
 def test_the_edge_kind_filter_hides_restrictions_of_one_kind(page):
     open_page(page)
     focus(page, f"{MIX}Whisk")
-    labels = lambda: page.evaluate("""() => { const g = window.graphView, hide = g.current.hidden.edges;
+    def labels():
+        return page.evaluate("""() => { const g = window.graphView, hide = g.current.hidden.edges;
         return g.data.edges.filter(e => !hide.has(e.id)).map(e => e.label); }""")
     assert any(label.endswith(" value 0.11") or " value " in label for label in labels())
     page.get_by_test_id("edge-filter").get_by_label("value").uncheck()
@@ -216,8 +218,10 @@ def test_the_degree_filter_hides_nodes_with_fewer_edges(page):
     assert left and gone
     assert all(full.get(i, 0) >= 3 for i in left)
     assert all(full.get(i, 0) < 3 for i in gone)
-    assert not left & set(page.evaluate("window.graphView.data.edges.filter(e => window.graphView.current.hidden.edges.has(e.id))"
-                                        ".flatMap(e => [e.from, e.to]).filter(id => window.graphView.current.hidden.nodes.has(id))"))
+    assert not left & set(page.evaluate("window.graphView.data.edges"
+                                        ".filter(e => window.graphView.current.hidden.edges.has(e.id))"
+                                        ".flatMap(e => [e.from, e.to])"
+                                        ".filter(id => window.graphView.current.hidden.nodes.has(id))"))
     page.get_by_test_id("degree-filter").fill("")
     page.wait_for_function("n => window.graphView.visibleNodeIds().length === n", arg=len(all_ids))
 
@@ -231,7 +235,8 @@ def test_hide_edge_labels_stops_drawing_them(page):
         ctx.fillText = function (t, ...a) { texts.push(String(t)); return fill.call(this, t, ...a); };
         n.once('afterDrawing', () => { ctx.fillText = fill; resolve(texts); });
         n.redraw(); })"""
-    edge_labels = set(page.evaluate("window.graphView.data.edges.map(e => e.label).filter(l => l && l !== 'subClassOf')"))
+    edge_labels = set(page.evaluate("window.graphView.data.edges.map(e => e.label)"
+                                    ".filter(l => l && l !== 'subClassOf')"))
     assert edge_labels
     assert edge_labels & set(page.evaluate(count))
     page.get_by_test_id("hide-edge-labels").check()
@@ -260,7 +265,8 @@ def test_the_legend_folds_and_names_groups_by_their_labels_with_the_views_counts
     groups = page.evaluate("window.graphView.data.groups")
     rows = legend.locator("li")
     names = rows.evaluate_all("lis => lis.map(li => li.dataset.group)")
-    shown = page.evaluate("""() => { const c = {}; for (const n of window.graphView.data.nodes) c[n.group] = (c[n.group] || 0) + 1;
+    shown = page.evaluate("""() => { const c = {};
+        for (const n of window.graphView.data.nodes) c[n.group] = (c[n.group] || 0) + 1;
         return c; }""")
     assert set(names) == set(shown)
     for i, name in enumerate(names):
@@ -287,7 +293,8 @@ def test_the_views_toggle_updates_the_legend_and_the_status(page):
     assert page.get_by_test_id("graph-status").inner_text() != status
     expect(page.get_by_test_id("legend")).not_to_have_text(legend)
     properties = page.evaluate("window.graphView.data.nodes.filter(n => n.kind === 'property').length")
-    groups = page.evaluate("[...new Set(window.graphView.data.nodes.filter(n => n.kind === 'property').map(n => n.group))]")
+    groups = page.evaluate("[...new Set(window.graphView.data.nodes.filter(n => n.kind === 'property')"
+                           ".map(n => n.group))]")
     for group in groups:
         expect(page.get_by_test_id("legend").locator(f"li[data-group='{group}']")).to_be_visible()
     assert properties > 0
@@ -311,7 +318,8 @@ def test_switching_ontology_and_back_keeps_the_settled_positions(page):
     assert page.evaluate("window.physicsRuns") == after_upload, "switching back ran the physics again"
     again = page.evaluate("window.graphView.network.getPositions()")
     assert again.keys() == before.keys()
-    assert all(abs(again[i]["x"] - before[i]["x"]) < 1e-6 and abs(again[i]["y"] - before[i]["y"]) < 1e-6 for i in before)
+    assert all(abs(again[i]["x"] - before[i]["x"]) < 1e-6 and abs(again[i]["y"] - before[i]["y"]) < 1e-6
+               for i in before)
 
 
 def test_exports_of_an_upload_are_named_after_its_file(page):
@@ -342,7 +350,8 @@ def test_the_keyboard_reaches_and_works_the_hops_filters_fit_and_legend(page):
     page.keyboard.press("Space")
     page.wait_for_function("id => window.graphView.neighbourIds(id).length > 0", arg=f"{MIX}KitchenTool")
     page.evaluate("window.graphView.network.moveTo({ scale: 6 })")
-    every = page.evaluate("window.graphView.data.nodes.filter(n => !window.graphView.current.hidden.nodes.has(n.id)).length")
+    every = page.evaluate("window.graphView.data.nodes"
+                          ".filter(n => !window.graphView.current.hidden.nodes.has(n.id)).length")
     page.locator("body").focus()
     tab_to(page, "[data-testid=fit-view]")
     page.keyboard.press("Enter")
@@ -362,6 +371,8 @@ def test_axe_finds_no_violation_in_the_graph_with_the_neighbourhood_open(page):
     focus(page, MILK)
     page.evaluate(AXE.read_text(encoding="utf-8"))  # the page's CSP refuses an inline script tag
     result = page.evaluate("""async () => {
-        const r = await axe.run(document.querySelector('.graph-wrap'), { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa'] } });
-        return r.violations.map(v => ({ id: v.id, impact: v.impact, nodes: v.nodes.map(n => n.target.join(' ')) })); }""")
+        const r = await axe.run(document.querySelector('.graph-wrap'),
+          { runOnly: { type: 'tag', values: ['wcag2a', 'wcag2aa'] } });
+        return r.violations.map(v => ({ id: v.id, impact: v.impact,
+          nodes: v.nodes.map(n => n.target.join(' ')) })); }""")
     assert result == []

@@ -359,7 +359,13 @@ class _Builder:
         # an imported root the file only refers to: named by the nearest labelled classes under it
         level, seen = [iri], {iri}
         for _ in range(6):
-            level = [c for p in level for c in self.g.children.get(p, ()) if c not in seen and not seen.add(c)]
+            below = []
+            for p in level:
+                for c in self.g.children.get(p, ()):
+                    if c not in seen:
+                        seen.add(c)
+                        below.append(c)
+            level = below
             named = sorted({self.label(c) for c in level if c in self.labels or c in self.pref}, key=str.casefold)
             if named:
                 return f"{local} ({named[0]}{', …' if len(named) > 1 else ''})"
