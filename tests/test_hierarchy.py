@@ -44,7 +44,7 @@ SMALL = PREFIXES + """
 
 
 def hierarchy(turtle: str) -> Hierarchy:
-    index = TripleIndex(ox.parse(turtle.encode(), format=ox.RdfFormat.TURTLE))
+    index = TripleIndex(q.triple for q in ox.parse(turtle.encode(), format=ox.RdfFormat.TURTLE))
     labels = {t.subject.value: t.object.value for t in ox.parse(turtle.encode(), format=ox.RdfFormat.TURTLE)
               if t.predicate.value.endswith("#label")}
     return Hierarchy(index, labels)

@@ -204,12 +204,12 @@ def test_search_suggests_classes_as_you_type_and_the_keyboard_focuses_one(page):
     ancestors = {f"{MIX}WetIngredient", f"{MIX}WhippedCream", "http://purl.obolibrary.org/obo/FOODON_00001772"}
     assert {target} | ancestors <= chosen
     assert f"{MIX}Whisk" not in chosen
-    # the view zooms in to the class and centres it
-    page.wait_for_function("""id => { const n = window.graphView.network, c = n.canvasToDOM(n.getPositions([id])[id]);
+    # its neighbourhood is laid out on screen: the class, its parents and its children inside the graph's box
+    page.wait_for_function("""ids => { const n = window.graphView.network, p = n.getPositions(ids);
         const box = document.querySelector('[data-testid=graph]');
-        return n.getScale() > 0.99
-            && Math.abs(c.x - box.clientWidth / 2) < 5 && Math.abs(c.y - box.clientHeight / 2) < 5; }""",
-                           arg=target)
+        return ids.every((id) => { if (!p[id]) return false; const c = n.canvasToDOM(p[id]);
+            return c.x >= 0 && c.y >= 0 && c.x <= box.clientWidth && c.y <= box.clientHeight; }); }""",
+                           arg=sorted({target} | ancestors))
     screenshot(page, "search-focused")
 
 

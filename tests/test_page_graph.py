@@ -154,18 +154,19 @@ def test_double_click_expands_a_node_and_collapse_removes_what_it_added(page):
 
 
 def test_two_hops_show_more_than_one(page):
-    parents, _ = hierarchy("foodon_siren.owl")
+    _, children = hierarchy("foodon_siren.owl")
     open_page(page)
     upload(page, "foodon_siren.owl")
     focus(page, MILK)
     one = set(page.evaluate("window.graphView.data.nodes.map(n => n.id)"))
-    grandparents = set().union(*(parents.get(p, set()) for p in parents[MILK]))
-    assert grandparents and not grandparents & one
+    # one hop draws the path up to the root too, so the second hop shows in the grandchildren
+    grandchildren = set().union(*(children.get(c, set()) for c in children[MILK]))
+    assert grandchildren and not grandchildren & one
     page.get_by_test_id("neighbourhood-hops").select_option("2")
     page.wait_for_function("n => window.graphView.data.nodes.length > n && window.graphView.data.depth === 2",
                            arg=len(one))
     two = set(page.evaluate("window.graphView.data.nodes.map(n => n.id)"))
-    assert one < two and grandparents <= two
+    assert one < two and grandchildren <= two
     assert all(on_screen(page, two).values()), "the two-hop neighbourhood is laid out on screen"
     expect(page.get_by_test_id("graph-status")).to_contain_text("(2 hops)")
 

@@ -549,6 +549,16 @@ export class GraphView {
   /** Shows id and what lies within the chosen hops, laid out around it; resolves false if the server has no such node. */
   async focus(id, { emit = true } = {}) {
     if (!this.ontology || id === null || id === undefined) return false;
+    if (/^[xv]:/.test(id) && this.nodes && this.nodes.get(id)) {
+      // an expression or value node drawn in this view: the server's neighbourhoods are of named classes
+      this.asked = null;
+      this.focused = id;
+      this.network.selectNodes([id]);
+      this.network.focus(id, { scale: Math.max(this.network.getScale(), 1) });
+      if (emit) this.onFocus(id);
+      this.onSelect(id);
+      return true;
+    }
     const asked = id;
     this.asked = asked;
     let data;
