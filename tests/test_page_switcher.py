@@ -52,6 +52,9 @@ def tab_to(page, pattern: str, presses: int = 20) -> bool:
 
 
 def test_the_keyboard_reaches_load_ontology_and_enter_opens_the_file_chooser(page):
+    # Playwright turns on the interception of file choosers when the first listener is added, and without
+    # waiting: a chooser opened at once after expect_file_chooser() may slip past it, so turn it on first
+    page.on("filechooser", lambda chooser: None)
     open_graph(page)
     assert tab_to(page, r"^Load ontology"), "Tab never reached Load ontology…"
     focused = page.evaluate("() => [document.activeElement.tagName, document.activeElement.dataset.testid]")
