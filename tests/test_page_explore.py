@@ -192,8 +192,9 @@ def test_a_person_explores_with_the_keyboard_alone(page):
     row = page.locator(f"[data-testid=tree-item][data-iri='{TARGET}']")
     expect(row).to_have_attribute("aria-expanded", "true")
     page.keyboard.press("ArrowDown")
+    # the keys wait for children still loading: the tab stop moves once they are there
+    page.wait_for_function("ids => ids.includes(document.activeElement.dataset.iri)", arg=sorted(known["children"]))
     child = page.evaluate("document.activeElement.dataset.iri")
-    assert child in known["children"]
     page.keyboard.press("Enter")
     wait_focused(page, child)
     assert focus_in_url(page) == child
