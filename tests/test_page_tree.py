@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from urllib.parse import parse_qs, quote, urlparse
 
@@ -277,7 +278,8 @@ def test_a_class_with_twenty_thousand_children_keeps_few_rows_in_the_dom(page):
             .replace("visibleRows()", VISIBLE))
         labels = page.evaluate(f"{VISIBLE}.map((r) => r.querySelector('.tree-label').textContent)")
         # row 0 is the root, row i its child C(i-1): the labels sort as the numbers do
-        first = -(-top // 26) - 1  # the first row wholly in view, less the root's
+        # the first row wholly in view (with the half-pixel leeway of VISIBLE), less the root's
+        first = math.ceil((top - 0.5) / 26) - 1
         assert labels == [f"class {i:05d}" for i in range(first, first + len(labels))]
         assert in_dom.count() < 80
     assert labels[-1] == "class 19999"
