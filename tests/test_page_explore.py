@@ -191,8 +191,10 @@ def test_a_person_explores_with_the_keyboard_alone(page):
     page.keyboard.press("ArrowRight")
     row = page.locator(f"[data-testid=tree-item][data-iri='{TARGET}']")
     expect(row).to_have_attribute("aria-expanded", "true")
+    # ArrowDown before the children are drawn would move to the next sibling: wait for them
+    page.wait_for_function("ids => ids.some((id) => document.querySelector("
+                           "`[data-testid=tree-item][data-iri='${id}']`))", arg=sorted(known["children"]))
     page.keyboard.press("ArrowDown")
-    # the keys wait for children still loading: the tab stop moves once they are there
     page.wait_for_function("ids => ids.includes(document.activeElement.dataset.iri)", arg=sorted(known["children"]))
     child = page.evaluate("document.activeElement.dataset.iri")
     page.keyboard.press("Enter")
