@@ -7,6 +7,7 @@ from playwright.sync_api import expect
 
 from axe import describe, violations
 from chromium import screenshot
+from test_page import infer
 
 READY = "[data-testid=graph][data-state=ready]"
 MIX = "http://www.ease-crc.org/ont/mixing#"
@@ -23,17 +24,6 @@ def open_graph(page):
 def assert_clean(page, where: str) -> None:
     found = violations(page, rules=RULES)
     assert not found, f"axe-core on {where}:\n{describe(found)}"
-
-
-def infer(page, task: str, ingredients: list[str], tool: str = "", container: str = "") -> None:
-    page.get_by_test_id("tab-infer").click()
-    page.get_by_test_id("infer-task").fill(task)
-    for name in ingredients:
-        page.get_by_test_id("infer-ingredient").fill(name)
-        page.get_by_test_id("infer-ingredient").press("Enter")
-    page.get_by_test_id("infer-tool").fill(tool)
-    page.get_by_test_id("infer-container").fill(container)
-    page.get_by_test_id("infer-submit").click()
 
 
 def test_the_page_and_the_details_panel_have_no_violations(page):
