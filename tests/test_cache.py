@@ -61,7 +61,9 @@ def test_the_store_keeps_no_triples_beyond_its_byte_budget(tmp_path):
     small = store.add(generate(20, seed=1), filename="small.owl")
     big = store.add(generate(600, seed=1), filename="big.owl")
     assert small.stats["triples"] * 280 < 1 << 20 < big.stats["triples"] * 280
+    assert list(store._cache.keys()) == []  # an upload keeps its triples as the stored file only
+    assert len(store.triples(small.id)) == small.stats["triples"]
     keys = list(store._cache.keys())
     assert keys == [f"{small.id}@{small.created}"] and store._cache.weight <= 1 << 20
-    assert len(store.triples(big.id)) == big.stats["triples"]  # read again from its file, still not kept
+    assert len(store.triples(big.id)) == big.stats["triples"]  # read from its file, and not kept
     assert list(store._cache.keys()) == keys

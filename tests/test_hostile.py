@@ -6,6 +6,7 @@ import gzip
 import io
 import json
 import multiprocessing
+import multiprocessing.connection
 import os
 import random
 import re
@@ -730,7 +731,11 @@ def sparql_app(tmp_path_factory):
 
 def _workers() -> set[int]:
     """The process ids of the live SPARQL workers."""
-    return {p.pid for p in multiprocessing.active_children() if p.name == "sparql-worker"}
+    return {p.pid for p in _worker_processes()}
+
+
+def _worker_processes() -> list:
+    return [p for p in multiprocessing.active_children() if p.name == "sparql-worker"]
 
 
 def _ask(client) -> None:
@@ -742,15 +747,18 @@ def _ask(client) -> None:
 def test_a_runaway_query_is_cut_off_at_the_configured_limit_and_its_worker_replaced(sparql_app, kind):
     client = sparql_app.test_client()
     _ask(client)
-    before = _workers()
+    before = _worker_processes()
     response = client.post("/api/ontologies/mixing/sparql", json={"query": RUNAWAY[kind]})
     assert response.status_code == 422, response.get_json()
     error = response.get_json()["error"]
     assert error["code"] in ("query_timeout", "query_aborted") and error["message"].endswith(".")
     if error["code"] == "query_timeout":
         assert error["limit_s"] == 1.0
-    after = _workers()
-    assert len(before - after) == 1 and len(after - before) == 1, "the runaway's worker was not stopped and replaced"
+    # the answer does not wait for the killed worker's end (a low-priority process on a busy machine is slow to go)
+    multiprocessing.connection.wait([p.sentinel for p in before], timeout=60)
+    ended = [p for p in before if p.exitcode is not None]
+    assert len(ended) == 1, "the runaway's worker was not stopped"
+    assert len(_workers() - {p.pid for p in before}) == 1, "the runaway's worker was not replaced"
     _ask(client)
 
 

@@ -732,7 +732,7 @@ def test_a_triple_too_long_to_read_back_is_refused_naming_its_term(tmp_path, obj
     triples = [ox.Triple(S, P, ox.Literal("short"))] * 3 + [ox.Triple(S, P, obj), ox.Triple(S, P, S)]
     write_ntriples(tmp_path / "data.nt", triples)
     with pytest.raises(UploadTooLargeError) as caught:
-        check_readable(tmp_path / "data.nt", triples)
+        check_readable((tmp_path / "data.nt").read_bytes())
     error = caught.value
     assert error.fields["reason"] == "term_too_long" and error.fields["term"] == role
     assert error.fields["term_bytes"] == size and error.fields["limit_bytes"] == MAX_TERM_BYTES
@@ -743,7 +743,7 @@ def test_a_blank_node_subject_too_long_is_named_as_such(tmp_path):
     triples = [ox.Triple(ox.BlankNode("b" * MAX_TERM_BYTES), P, S)]
     write_ntriples(tmp_path / "data.nt", triples)
     with pytest.raises(UploadTooLargeError) as caught:
-        check_readable(tmp_path / "data.nt", triples)
+        check_readable((tmp_path / "data.nt").read_bytes())
     assert caught.value.fields["term"] == "subject" and caught.value.fields["term_bytes"] == MAX_TERM_BYTES + 2
     assert "blank node" in caught.value.message
 
@@ -754,7 +754,7 @@ def test_a_triple_just_within_the_limit_is_readable_and_reads_back(tmp_path):
     triples = [ox.Triple(S, P, ox.Literal(value)), ox.Triple(S, P, S)]
     write_ntriples(tmp_path / "data.nt", triples)
     assert max(len(line) for line in (tmp_path / "data.nt").read_bytes().split(b"\n")) == MAX_TERM_BYTES
-    check_readable(tmp_path / "data.nt", triples)
+    check_readable((tmp_path / "data.nt").read_bytes())
     assert [q.triple for q in ox.parse(path=str(tmp_path / "data.nt"), format=ox.RdfFormat.N_TRIPLES)] == triples
 
 

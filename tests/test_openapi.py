@@ -9,7 +9,7 @@ import os
 
 import pytest
 import schemathesis
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from schemathesis.checks import not_a_server_error
 from schemathesis.generation.value import GeneratedValue
@@ -164,7 +164,10 @@ def before_generate_body(context, strategy):
 
 
 @schema.parametrize()
-@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+# No shrinking: on a pattern-bound path parameter hypothesis 6.155's shrinker can fail inside itself (ValueError in
+# IntervalSet.index), which hides the failing request; reported as generated, a failure names the request.
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=list(HealthCheck), database=None,
+          phases=[Phase.explicit, Phase.generate])
 def test_every_operation_answers_within_its_schema(fuzzed, case):
     response = case.call_and_validate(app=fuzzed, checks=CHECKS, cookies={"session": REAL["cookie"]})
     label = f"{case.operation.method.upper()} {case.operation.path}"

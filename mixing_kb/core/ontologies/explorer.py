@@ -36,6 +36,8 @@ GRAPH_MAX_TRIPLES = 250_000
 # query builder holds 900-1,100 bytes a node or edge (SOMA-HOME 1,000, general_import 940, 20,000
 # synthetic classes 1,060); the classes kept for search of a graph too big to build, 400 bytes a class.
 BYTES_PER_ELEMENT = 1100
+# below this the garbage of a build is small, and a full collection would cost more than it gives back
+_RELEASE_AFTER_TRIPLES = 100_000
 _SWEEP_S = 5.0  # how often a worker looks for ontologies that another worker deleted
 BYTES_PER_CLASS = 400
 
@@ -115,7 +117,7 @@ class Explored:
         size = self.hood.index.nbytes if self.hood is not None else 0
         if self.graph is not None:
             return size + BYTES_PER_ELEMENT * (len(self.graph.nodes) + len(self.graph.edges))
-        return size + BYTES_PER_CLASS * len(self.index.ids)
+        return size + BYTES_PER_CLASS * len(self.index)
 
 
 class Explorer:
@@ -175,10 +177,9 @@ class Explorer:
 
     def _explore(self, ontology_id: str, key: tuple, record) -> Explored:
         groups = "mixing" if ontology_id == "mixing" else None
+        # made at upload when this worker took it, else read from its stored copy in chunks
+        index = self.store.index(ontology_id)
         try:
-            # made at upload when this worker took it, else read as a stream (the store keeps the triples
-            # of small ontologies, and never holds all of a big one's at once)
-            index = self.store.index(ontology_id)
             if len(index) <= self.max_triples:
                 graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
                 return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
@@ -187,7 +188,8 @@ class Explorer:
             hood = Neighbourhood(index, whole=classes)
             return Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key, self._json)
         finally:
-            release_memory()  # the parse and the build leave much garbage behind
+            if len(index) > _RELEASE_AFTER_TRIPLES:
+                release_memory()  # the parse and the build of a big ontology leave much garbage behind
 
 
 def _release() -> None:

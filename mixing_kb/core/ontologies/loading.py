@@ -26,8 +26,11 @@ comes near:
   MAX_XML_TOKEN_BYTES (10 MB, libxml2's) of one XML name or attribute value, and a parser out of
   memory (413 too_large, reasons "token_too_long" and "memory");
 - MAX_TERM_BYTES (8 MiB) of one line of the stored N-Triples copy, checked by check_readable on the
-  file as written (413 too_large, reason "term_too_long"): pyoxigraph reads back at most 16 MiB of
-  one term, so a longer one would store an upload that no query could read.
+  N-Triples before they are written (413 too_large, reason "term_too_long"): pyoxigraph reads back at
+  most 16 MiB of one term, so a longer one would store an upload that no query could read.
+
+The triples come out as N-Triples written by pyoxigraph (Loaded.ntriples, the stored copy as it is),
+and the one pass over them reads those lines rather than a Python object per term.
 """
 
 from __future__ import annotations
@@ -40,6 +43,7 @@ from array import array
 from collections.abc import Iterable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from itertools import islice
 from pathlib import PurePosixPath
 from typing import Literal
@@ -51,7 +55,7 @@ from lxml import etree
 
 from ..errors import OntologyParseError, UnsafeInputError, UnsupportedFormatError, UploadTooLargeError
 from ..models import FORMATS
-from ..namespaces import OWL, RDF, XSD
+from ..namespaces import OWL, RDF
 from .graph import _RELEVANT
 
 __all__ = ["Loaded", "Columns", "load_bytes", "read_columns", "FORMATS", "detect_format", "check_readable"]
@@ -89,6 +93,7 @@ _RDF_FORMATS = {
     "jsonld": ox.RdfFormat.JSON_LD,
     "trig": ox.RdfFormat.TRIG,
 }
+_NAMED_GRAPHS = {"trig", "jsonld"}
 _HORNED: dict[str, Literal["owx", "ofn", "omn", "obo"]] = {"owlxml": "owx", "ofn": "ofn", "omn": "omn", "obo": "obo"}
 _FAMILY = {
     "rdfxml": ("rdfxml", "owlxml"),
@@ -148,11 +153,16 @@ class Loaded:
     """An ontology file read into RDF triples, with what it says about itself."""
 
     format: str
-    triples: list[ox.Triple]
+    ntriples: bytes = field(repr=False)  # its triples as N-Triples, without duplicates, in the file's order
     ontology_iri: str | None = None
     imports: list[str] = field(default_factory=list)
     prefixes: dict[str, str] = field(default_factory=dict)
     columns: Columns | None = field(default=None, repr=False, compare=False)
+
+    @cached_property
+    def triples(self) -> list[ox.Triple]:
+        """Its triples as pyoxigraph objects, read from ntriples when first asked."""
+        return [t.triple for t in ox.parse(self.ntriples, format=ox.RdfFormat.N_TRIPLES)]
 
 
 def detect_format(data: bytes, *, filename: str | None = None) -> str:
@@ -207,7 +217,7 @@ def _load_bytes(data: bytes, filename: str | None) -> Loaded:
             continue
         except MemoryError as exc:
             raise _out_of_memory(fmt, exc) from None
-        if not read.triples:
+        if not read.ntriples:
             raise OntologyParseError(
                 f"The file parses as {FORMATS[fmt]} but holds nothing: not one triple or axiom.", format=fmt
             )
@@ -219,7 +229,7 @@ def _load_bytes(data: bytes, filename: str | None) -> Loaded:
                 f"than {MAX_NESTING}; such nesting is refused, as reading the expressions would recurse that deep.",
                 format=fmt, reason="nesting", limit_depth=MAX_NESTING,
             )
-        return Loaded(fmt, read.triples, read.ontology_iri, list(dict.fromkeys(read.imports)), prefixes, read.columns)
+        return Loaded(fmt, read.ntriples, read.ontology_iri, list(dict.fromkeys(read.imports)), prefixes, read.columns)
     first = errors[0]
     message = first.message
     if len(candidates) > 1:
@@ -227,50 +237,33 @@ def _load_bytes(data: bytes, filename: str | None) -> Loaded:
     raise OntologyParseError(message, **{**first.fields, "tried": list(candidates)})
 
 
-def check_readable(path: str | os.PathLike, triples: list[ox.Triple]) -> None:
-    """Refuse the N-Triples copy at path, written from triples, if a line is longer than MAX_TERM_BYTES."""
-    run = lines = 0  # bytes since the last newline; newlines before the chunk
-    with open(path, "rb") as f:
-        # a line longer than a chunk spans one without a newline, so only lines across chunks need measuring
-        while chunk := f.read(1024 * 1024):
-            first = chunk.find(b"\n")
-            if run + (len(chunk) if first < 0 else first) > MAX_TERM_BYTES:
-                while first < 0 and chunk:  # to the end of the line, to say how long it is
-                    run += len(chunk)
-                    chunk = f.read(1024 * 1024)
-                    first = chunk.find(b"\n")
-                raise _term_too_long(triples[lines], run + max(first, 0))
-            if first >= 0:
-                lines += chunk.count(b"\n")
-                run = len(chunk) - chunk.rfind(b"\n") - 1
-            else:
-                run += len(chunk)
+def check_readable(ntriples: bytes) -> None:
+    """Refuse N-Triples (the stored copy of an upload) holding a line longer than MAX_TERM_BYTES."""
+    if len(ntriples) <= MAX_TERM_BYTES:
+        return
+    lines = ntriples.split(b"\n")
+    longest = max(lines, key=len)
+    if len(longest) > MAX_TERM_BYTES:
+        raise _term_too_long(longest)
 
 
-def _term_too_long(triple: ox.Triple, line: int) -> UploadTooLargeError:
+def _term_too_long(line: bytes) -> UploadTooLargeError:
     """The refusal of a triple whose N-Triples line is too long to read back, naming its longest term."""
-    def size(term) -> int:  # as N-Triples writes it; IRIs and blank node ids are never escaped
-        return len(term.value.encode()) + 2
-
-    sizes = {"subject": size(triple.subject), "predicate": size(triple.predicate)}
-    o = triple.object
-    if isinstance(o, ox.Literal):  # its escaped text is what the line holds beside the rest
-        if o.language:
-            suffix = len(o.language) + 1  # @en
-        else:
-            suffix = 0 if o.datatype.value == XSD + "string" else size(o.datatype) + 2  # ^^<...>
-        sizes["object"] = line - sizes["subject"] - sizes["predicate"] - suffix - 4  # 2 spaces and " ."
-    else:
-        sizes["object"] = size(o)
+    subject, predicate, obj = line.split(b" ", 2)
+    obj = obj[:-2]  # " ."
+    # as N-Triples writes them: IRIs in <>, blank nodes as _:id, a literal's escaped text in quotes
+    sizes = {"subject": len(subject), "predicate": len(predicate),
+             "object": obj.rindex(b'"') + 1 if obj.startswith(b'"') else len(obj)}
     role = max(sizes, key=sizes.__getitem__)
-    kind = {ox.Literal: "a literal", ox.NamedNode: "an IRI", ox.BlankNode: "a blank node"}[type(getattr(triple, role))]
-    about = triple.subject.value if isinstance(triple.subject, ox.NamedNode) and role != "subject" else ""
+    term = {"subject": subject, "predicate": predicate, "object": obj}[role]
+    kind = {b'"'[0]: "a literal", b"<"[0]: "an IRI"}.get(term[0], "a blank node")
+    about = subject[1:-1].decode("utf-8", "replace") if subject.startswith(b"<") and role != "subject" else ""
     where = f" about <{about[:80]}{'…' if len(about) > 80 else ''}>" if about else ""
     return UploadTooLargeError(
-        f"The {role} of a triple{where} is {kind} of {sizes[role]:,} bytes as N-Triples, in a line of {line:,} "
-        f"bytes; every line of the stored copy is held to {MAX_TERM_BYTES // (1024 * 1024)} MiB, so that it "
-        "reads back.",
-        reason="term_too_long", term=role, term_bytes=sizes[role], line_bytes=line, limit_bytes=MAX_TERM_BYTES,
+        f"The {role} of a triple{where} is {kind} of {sizes[role]:,} bytes as N-Triples, in a line of "
+        f"{len(line):,} bytes; every line of the stored copy is held to {MAX_TERM_BYTES // (1024 * 1024)} MiB, so "
+        "that it reads back.",
+        reason="term_too_long", term=role, term_bytes=sizes[role], line_bytes=len(line), limit_bytes=MAX_TERM_BYTES,
     )
 
 
@@ -897,11 +890,14 @@ def _parse(fmt: str, data: bytes, lang_strings: bool = True) -> tuple[_Read, dic
     if fmt == "jsonld" and _bracket_depth(data, b"{}[]", _STRINGS) > MAX_NESTING:
         raise _too_deep(fmt)
     parser = ox.parse(input=data, format=_RDF_FORMATS[fmt], base_iri=BASE_IRI)
+    quads: Iterable = parser
+    if fmt == "n3":  # N3 formulas are quoted, not asserted
+        quads = (q.triple for q in parser if q.graph_name == ox.DefaultGraph())
+    elif fmt in _NAMED_GRAPHS:  # the triples of every graph, as one
+        quads = (q.triple for q in parser)
     try:
-        if fmt == "n3":  # N3 formulas are quoted, not asserted
-            read = _read((q.triple for q in parser if q.graph_name == ox.DefaultGraph()), lang_strings=lang_strings)
-        else:
-            read = _read((q.triple for q in parser), lang_strings=lang_strings)
+        # parsed and written again as N-Triples by pyoxigraph in one go: the pass below reads lines, not objects
+        read = _read(_ntriples(quads), lang_strings=lang_strings)
     except SyntaxError as exc:
         message = re.sub(r"\s*\(line \d+\)$", "", str(exc))
         if "LoadDocumentCallback" in message or "remote context" in message:
@@ -954,8 +950,7 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[_Read, dict[str, str]]:
             raise
         raise _horned_error(fmt, exc, len(data)) from None
     try:
-        read = _read((q.triple for q in ox.parse(input=rdf.encode("utf-8"), format=ox.RdfFormat.RDF_XML)),
-                     lang_strings=True)
+        read = _read(_ntriples(ox.parse(input=rdf.encode("utf-8"), format=ox.RdfFormat.RDF_XML)), lang_strings=True)
     except SyntaxError as exc:
         raise OntologyParseError(
             f"The {FORMATS[fmt]} file was read, but its RDF translation does not parse: {exc}.", format=fmt
@@ -1043,103 +1038,155 @@ def _horned_error(fmt: str, exc: BaseException, size: int) -> OntologyParseError
     return OntologyParseError(f"The {FORMATS[fmt]} file does not parse{where}: {detail}.", format=fmt, **fields)
 
 
-_REST = ox.NamedNode(RDF + "rest")
-_LANG_STRING = ox.NamedNode(RDF + "langString")
-_TYPE_NODE = ox.NamedNode(RDF + "type")
-_ONTOLOGY = ox.NamedNode(OWL + "Ontology")
-_IMPORTS = ox.NamedNode(OWL + "imports")
 # the predicates of the graph's triples, numbered once: every Columns shares the numbering
 PREDICATES = sorted(_RELEVANT)
 _PREDICATE_IDS = {p: i for i, p in enumerate(PREDICATES)}
-_PREDICATE_NODES = {ox.NamedNode(p): i for p, i in _PREDICATE_IDS.items()}
 
 
 @dataclass
 class _Read:
-    triples: list[ox.Triple]
-    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]  # blank node -> those it links to, and levels added
+    ntriples: bytes  # the triples as N-Triples, without duplicates, in the file's order
+    chains: dict[bytes, list[tuple[bytes, bool]]]  # blank node -> those it links to, and whether a level is added
     ontology_iri: str | None
     imports: list[str]
     columns: Columns
 
 
 def read_columns(triples: Iterable[ox.Triple]) -> Columns:
-    """The Columns of triples read elsewhere (such as a stored N-Triples copy), keeping none of them."""
+    """The Columns of triples read elsewhere, keeping none of them."""
     with paused_gc():
-        return _read(triples, keep=False).columns
+        return _read(_ntriples(triples), keep=False).columns
 
 
-def _read(triples: Iterable[ox.Triple], *, lang_strings: bool = False, keep: bool = True) -> _Read:
-    """The one pass over a file's triples: duplicates dropped, rdf:langString literals without a language
-    made plain strings, the links between blank nodes kept for the nesting check, the ontology header
-    read, and the triples the graph uses numbered into Columns."""
-    # The hot loop, once per triple of the file: inlined, with locals, plain dicts and arrays, and terms
-    # looked up as pyoxigraph's own objects (each .value makes a new string)
-    seen: dict[ox.Triple, None] = {}
-    chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]] = {}
-    terms: list = []
-    ids: dict = {}  # NamedNode or BlankNode -> id
-    s_col, p_col, o_col = array("i"), array("h"), array("i")
-    s_add, p_add, o_add, t_add = s_col.append, p_col.append, o_col.append, terms.append
-    kind_named, kind_blank, kind_literal, make_triple = ox.NamedNode, ox.BlankNode, ox.Literal, ox.Triple
-    preds, type_node, lang_string, rest, imports_node = _PREDICATE_NODES, _TYPE_NODE, _LANG_STRING, _REST, _IMPORTS
-    ontology, ontology_iri = _ONTOLOGY, None
-    imports: list[str] = []
-    count = literal_chars = 0
-    for t in triples:
-        s, p, o = t
-        o_kind = type(o)
-        if lang_strings and o_kind is kind_literal and o.language is None and o.datatype == lang_string:
-            # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
-            # refuse them, so the stored copy could not be read back
-            o = kind_literal(o.value)
-            t = make_triple(s, p, o)
-        if keep:
-            if t in seen:
+def _ntriples(quads: Iterable) -> bytes:
+    """Quads of the default graph, or triples, written as N-Triples by pyoxigraph."""
+    out = ox.serialize(quads, format=ox.RdfFormat.N_TRIPLES)
+    assert out is not None  # given no output, it returns the bytes
+    return out
+
+
+def read_columns_file(path: str | os.PathLike) -> Columns:
+    """The Columns of an N-Triples file without duplicates (such as a stored copy), read in chunks."""
+    reader = _LineReader(keep=False)
+    with paused_gc(), open(path, "rb") as f:
+        rest = b""
+        while chunk := f.read(_CHUNK):
+            lines = (rest + chunk).split(b"\n")
+            rest = lines.pop()
+            reader.feed(lines)
+        if rest.strip():
+            reader.feed([rest])
+    return reader.columns()
+
+
+_CHUNK = 8 << 20
+_LANG_STRING_END = f'"^^<{RDF}langString> .\n'.encode()
+_PREDICATE_TERMS = {f"<{p}>".encode(): i for p, i in _PREDICATE_IDS.items()}
+_REST_TERM, _TYPE_TERM = f"<{RDF}rest>".encode(), f"<{RDF}type>".encode()
+_ONTOLOGY_TERM, _IMPORTS_TERM = f"<{OWL}Ontology>".encode(), f"<{OWL}imports>".encode()
+
+
+def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True) -> _Read:
+    """The one pass over a file's triples, as N-Triples: duplicates dropped, rdf:langString literals
+    without a language made plain strings, the links between blank nodes kept for the nesting check,
+    the ontology header read, and the triples the graph uses numbered into Columns."""
+    if lang_strings and _LANG_STRING_END in ntriples:
+        # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
+        # refuse them, so the stored copy could not be read back. A quote followed by this can only end a line.
+        ntriples = ntriples.replace(_LANG_STRING_END, b'" .\n')
+    lines = ntriples.split(b"\n")
+    lines.pop()  # after the last newline
+    if keep:
+        unique = list(dict.fromkeys(lines))
+        if len(unique) != len(lines):
+            lines = unique
+            ntriples = b"\n".join(lines) + b"\n" if lines else b""
+    reader = _LineReader(keep=keep)
+    reader.feed(lines)
+    return _Read(ntriples, reader.chains, reader.ontology_iri, reader.imports, reader.columns())
+
+
+class _LineReader:
+    """Columns, blank-node links and the header, from N-Triples lines fed in one or more batches."""
+
+    def __init__(self, *, keep: bool) -> None:
+        self.keep = keep
+        self.terms: list = []  # N-Triples bytes of IRIs and blank nodes until columns(), None for literals
+        self.ids: dict[bytes, int] = {}
+        self.s, self.p, self.o = array("i"), array("h"), array("i")
+        self.chains: dict[bytes, list[tuple[bytes, bool]]] = {}
+        self.ontology_iri: str | None = None
+        self.imports: list[str] = []
+        self.count = self.literal_chars = 0
+        self.literals: list[ox.Literal] = []
+        self._literal_ids: list[int] = []
+
+    def feed(self, lines: list[bytes]) -> None:
+        """Read a batch of whole N-Triples lines ("s p o ." each, as pyoxigraph writes them)."""
+        # The hot loop, once per triple of the file: inlined, with locals, plain dicts and arrays
+        terms, ids, chains, keep = self.terms, self.ids, self.chains, self.keep
+        s_add, p_add, o_add, t_add = self.s.append, self.p.append, self.o.append, terms.append
+        preds, rest, type_term, ontology, imports = (_PREDICATE_TERMS, _REST_TERM, _TYPE_TERM, _ONTOLOGY_TERM,
+                                                     _IMPORTS_TERM)
+        literal_lines: list[bytes] = []
+        literal_ids = self._literal_ids
+        for line in lines:
+            s, p, o = line.split(b" ", 2)
+            o = o[:-2]  # " ."
+            first = o[0]
+            if keep and first == 95 and s[0] == 95:  # "_:" both
+                link = chains.get(s)
+                if link is None:
+                    chains[s] = [(o, p != rest)]
+                else:
+                    link.append((o, p != rest))
+            p_id = preds.get(p)
+            if p_id is None:
+                if first == 60 and p == imports:
+                    self.imports.append(o[1:-1].decode())
                 continue
-            seen[t] = None
-        count += 1
-        s_kind = type(s)
-        if s_kind is kind_blank and o_kind is kind_blank and keep:
-            link = chains.get(s)
-            if link is None:
-                chains[s] = [(o, p != rest)]
-            else:
-                link.append((o, p != rest))
-        p_id = preds.get(p)
-        if p_id is None:
-            if o_kind is kind_named and p == imports_node:
-                imports.append(o.value)
-            continue
-        if s_kind is kind_named or s_kind is kind_blank:
             i = ids.get(s)
             if i is None:
                 i = ids[s] = len(terms)
-                t_add(s.value if s_kind is kind_named else None)
-            if ontology_iri is None and p == type_node and o == ontology and s_kind is kind_named:
-                ontology_iri = s.value
-        else:
-            continue
-        s_add(i)
-        p_add(p_id)
-        if o_kind is kind_named or o_kind is kind_blank:
-            i = ids.get(o)
-            if i is None:
-                i = ids[o] = len(terms)
-                t_add(o.value if o_kind is kind_named else None)
-        else:
-            i = len(terms)
-            t_add(o)
-            literal_chars += len(o.value)
-        o_add(i)
-    named = {terms[i]: i for term, i in ids.items() if type(term) is kind_named}
-    columns = Columns(terms, named, s_col, p_col, o_col, count, literal_chars)
-    return _Read(list(seen), chains, ontology_iri, imports, columns)
+                t_add(s)
+            if self.ontology_iri is None and p == type_term and o == ontology and s[0] == 60:
+                self.ontology_iri = s[1:-1].decode()
+            s_add(i)
+            p_add(p_id)
+            if first == 34:  # a literal: made a pyoxigraph Literal below, with the others of the batch
+                i = len(terms)
+                t_add(None)
+                literal_lines.append(line)
+                literal_ids.append(i)
+            else:
+                i = ids.get(o)
+                if i is None:
+                    i = ids[o] = len(terms)
+                    t_add(o)
+            o_add(i)
+        self.count += len(lines)
+        if literal_lines:
+            objects = [t.object for t in ox.parse(b"\n".join(literal_lines), format=ox.RdfFormat.N_TRIPLES)]
+            self.literals += objects
+            self.literal_chars += sum(len(o.value) for o in objects)
+
+    def columns(self) -> Columns:
+        """The Columns of everything fed."""
+        terms, named = self.terms, {}
+        for term, i in self.ids.items():
+            if term[0] == 60:  # "<"
+                iri = terms[i] = term[1:-1].decode()
+                named[iri] = i
+            else:
+                terms[i] = None
+        for i, literal in zip(self._literal_ids, self.literals, strict=True):
+            terms[i] = literal
+        return Columns(terms, named, self.s, self.p, self.o, self.count, self.literal_chars)
 
 
-def _blank_depth(chains: dict[ox.BlankNode, list[tuple[ox.BlankNode, int]]]) -> int:
+def _blank_depth(chains: dict[bytes, list[tuple[bytes, bool]]]) -> int:
     """The longest chain of blank nodes, a level per link but rdf:rest (a list's members share its level)."""
-    done: dict[ox.BlankNode, int] = {}
+    done: dict[bytes, int] = {}
     for root in chains:
         if root in done:
             continue

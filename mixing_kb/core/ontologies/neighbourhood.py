@@ -31,7 +31,7 @@ from .graph import (
 )
 from .graph import DATATYPE_PREFIXES as _DATATYPES
 from .layout import focus_layout, radial_layout
-from .loading import _PREDICATE_IDS, Columns, paused_gc, read_columns
+from .loading import _PREDICATE_IDS, Columns, paused_gc, read_columns, read_columns_file
 from .query_builder import MAX_SUGGESTIONS, QueryBuilder, matching_classes
 
 __all__ = ["TripleIndex", "Neighbourhood", "PartQueryBuilder", "skeleton", "DEFAULT_LIMIT"]
@@ -95,7 +95,7 @@ class TripleIndex:
     @classmethod
     def read(cls, path) -> TripleIndex:
         """The index of an N-Triples file, read as a stream."""
-        return cls(q.triple for q in ox.parse(path=str(path), format=ox.RdfFormat.N_TRIPLES))
+        return cls(read_columns_file(path))
 
     def __len__(self) -> int:
         return len(self.s)

@@ -3,6 +3,7 @@ or IRI), then prefixes, words, then fuzzy matches."""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable
 from typing import Any
 
@@ -24,23 +25,46 @@ class ClassIndex:
     The classes come from the graph (the whole one, or the skeleton of a big ontology); properties and
     individuals from the whole graph's extra views, or from the ontology's triple index when there is none."""
 
+    ids: list[str]
+    labels: list[str]
+    iris: list[str]
+    kinds: list[str]
+    folded: list[str]
+    local: list[str]
+
     def __init__(self, graph: OntologyGraph, triples=None) -> None:
         self.graph = graph
-        entries = [(n.id, n.label, n.iri or "", "class") for n in graph.classes()]
-        extra = graph.extra
-        if extra:
-            for node in extra.get("properties", ((), ()))[0]:
-                entries.append((node.iri or node.id, node.label, node.iri or "", "property"))
-            for node in extra.get("individuals", ((), ()))[0]:
-                entries.append((node.id, node.label, node.iri or "", "individual"))
-        elif triples is not None:
-            entries.extend(_others(triples, graph))
-        self.ids = [e[0] for e in entries]
-        self.labels = [e[1] for e in entries]
-        self.iris = [e[2] for e in entries]
-        self.kinds = [e[3] for e in entries]
-        self.folded = [label.casefold() for label in self.labels]
-        self.local = [local_name(iri).casefold() if iri else "" for iri in self.iris]
+        self._triples = triples
+        self._lock = threading.Lock()
+        self._built = False
+
+    def __len__(self) -> int:
+        """The entries searched: the classes, and the properties and individuals once they are read."""
+        return len(self.ids) if self._built else len(self.graph.classes())
+
+    def _build(self) -> None:
+        """The labels folded for matching, made at the first search: a big ontology's first view need not wait."""
+        with self._lock:
+            if self._built:
+                return
+            graph = self.graph
+            entries = [(n.id, n.label, n.iri or "", "class") for n in graph.classes()]
+            extra = graph.extra
+            if extra:
+                for node in extra.get("properties", ((), ()))[0]:
+                    entries.append((node.iri or node.id, node.label, node.iri or "", "property"))
+                for node in extra.get("individuals", ((), ()))[0]:
+                    entries.append((node.id, node.label, node.iri or "", "individual"))
+            elif self._triples is not None:
+                entries.extend(_others(self._triples, graph))
+            self.ids = [e[0] for e in entries]
+            self.labels = [e[1] for e in entries]
+            self.iris = [e[2] for e in entries]
+            self.kinds = [e[3] for e in entries]
+            self.folded = [label.casefold() for label in self.labels]
+            self.local = [local_name(iri).casefold() if iri else "" for iri in self.iris]
+            self._triples = None
+            self._built = True
 
     def _brief(self, node_id: str) -> dict:
         node = self.graph.nodes[node_id]
@@ -64,6 +88,7 @@ class ClassIndex:
         q = " ".join(query.split()).casefold()
         if not q:
             return []
+        self._build()
         wanted = set(kinds)
         every = wanted >= set(KINDS)
         raw = query.strip()

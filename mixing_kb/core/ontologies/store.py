@@ -219,9 +219,8 @@ class OntologyStore:
             if not (self.root / id).exists():
                 break
         meta = _meta(id, name, loaded, _now(), index) | {"source_sha256": digest}
-        self._write_folder(id, {"source": data}, loaded.triples, meta)
+        self._write_folder(id, {"source": data}, loaded.ntriples, meta)
         record = Record._from_meta(meta)
-        self._cache.put(f"{id}@{record.created}", tuple(loaded.triples))  # its graph is asked for next
         self._indexes.put(f"{id}@{record.created}", index)
         return record
 
@@ -273,22 +272,20 @@ class OntologyStore:
                 "source_sha256": digest, "version": _META_VERSION}
             with storage_errors():
                 folder.mkdir(exist_ok=True)
-            _write_ntriples(folder / "data.nt", loaded.triples)
+            write_atomic(folder / "data.nt", loaded.ntriples)
             write_atomic(folder / "meta.json", _json_bytes(meta))
         record = Record._from_meta(meta)
         with self._lock:
             self._bundled_record, self._bundled_version = record, version
         return record
 
-    def _write_folder(
-        self, id: str, files: dict[str, bytes], triples: builtins.list[ox.Triple], meta: dict
-    ) -> None:
+    def _write_folder(self, id: str, files: dict[str, bytes], ntriples: bytes, meta: dict) -> None:
         """Write every file of an upload in a temporary folder, then rename it into place."""
+        check_readable(ntriples)  # refused before anything is written
         with atomic_folder(self.root / id) as tmp:
             for name, content in files.items():
                 write_atomic(tmp / name, content)
-            _write_ntriples(tmp / "data.nt", triples)
-            check_readable(tmp / "data.nt", triples)  # refused before it is renamed into place
+            write_atomic(tmp / "data.nt", ntriples)
             write_atomic(tmp / "meta.json", _json_bytes(meta))
 
     def _remove_stale_temporaries(self) -> None:
@@ -361,8 +358,3 @@ def _iso(moment: datetime) -> str:
 
 def _json_bytes(value) -> bytes:
     return json.dumps(value, ensure_ascii=False, indent=1).encode("utf-8")
-
-
-def _write_ntriples(path: Path, triples: list[ox.Triple]) -> None:
-    """Serialise triples as N-Triples into path, atomically, streaming rather than building the text first."""
-    write_atomic(path, lambda f: ox.serialize(triples, f, ox.RdfFormat.N_TRIPLES))
