@@ -720,6 +720,37 @@ class _Builder:
             memo[p] = top
         return top
 
+    def _tops(self, classes: list[Node]) -> dict[str, str]:
+        """_top of the classes whose chain of first parents has no cycle, each chain followed once; the
+        others are left to _top, which steps around a cycle."""
+        parents = self.g.parents
+        first: dict[str, str | None] = {}
+        for node in classes:
+            iri = node.id
+            candidates = [p for p in parents.get(iri, ()) if p != THING and p != iri]
+            first[iri] = min(candidates) if candidates else None
+        memo: dict[str, str] = {}
+        for start in first:
+            path: list[str] = []
+            on_path: set[str] = set()
+            cur: str | None = start
+            while cur not in memo:
+                if cur not in first or cur in on_path:
+                    path = []  # a cycle, or a parent that is no class node
+                    break
+                nxt = first[cur]
+                if nxt is None:
+                    memo[cur] = cur
+                    break
+                path.append(cur)
+                on_path.add(cur)
+                cur = nxt
+            if path:
+                top = memo[cur]
+                for p in path:
+                    memo[p] = top
+        return memo
+
     def _assign_groups(self, scheme: str | None) -> None:
         g = self.g
         classes = [n for n in g.nodes.values() if n.kind == "class"]
@@ -747,11 +778,11 @@ class _Builder:
             if "value" in used:
                 g.groups["value"] = {"label": "Motion parameters and other values"}
         else:
-            memo: dict[str, str] = {}
+            memo = self._tops(classes)
             tops: dict[str, int] = defaultdict(int)
             top_of = {}
             for node in classes:
-                top = self._top(node.id, memo)
+                top = memo[node.id] if node.id in memo else self._top(node.id, memo)
                 top_of[node.id] = top
                 tops[top] += 1
             biggest = sorted(tops, key=lambda t: (-tops[t], t))[:MAX_GENERIC_GROUPS]
