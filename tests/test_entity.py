@@ -163,10 +163,10 @@ def test_partial_mode_answers_as_the_whole_graph_does(store, whole):
     nested = [n["id"] for n in around["nodes"] if n["kind"] == "expression"]
     assert nested and part_details.entity(nested[0])["manchester"] == "grownOn only apple"
     assert part_details.entity(nested[0])["owner"]["id"] == EX + "B"
-    # asked first, before its class: found by tracing every expression of the file
+    # asked first, before its class and before any part showed it: found among the classes' expressions
     _, fresh = _explored(store, TTL, "fresh.ttl", max_triples=5)
     assert fresh.entity(nested[0])["owner"]["id"] == EX + "B"
-    assert fresh._all is not None
+    assert fresh._searched > 0 and fresh.owners[nested[0]] == EX + "B"
 
 
 def test_the_mixing_ontology(store):
@@ -186,3 +186,52 @@ def test_the_mixing_ontology(store):
             answer = details.entity(node["id"])
             assert answer["owner"] is not None and answer["manchester"]
             assert "?" not in answer["manchester"]
+
+
+def test_an_expression_node_asked_first_is_found_by_the_part_that_showed_it(store):
+    explored, details = _explored(store, TTL, "shown.ttl", max_triples=5)
+    around = orjson.loads(explored.graph_json(focus=EX + "C", depth=1))
+    shown = {n["id"]: n["kind"] for n in around["nodes"] if n["kind"] in ("expression", "value")}
+    assert shown
+    for node_id, kind in shown.items():
+        answer = details.entity(node_id)
+        assert answer["kind"] == kind and answer["owner"]["id"] == EX + "C"
+    assert details._searched == 0  # no class's expressions traced to find them
+    assert {details.entity(n)["manchester"] for n in shown} == {"apple and (weight value 0.140)", "0.140"}
+
+
+def test_an_expression_node_of_a_big_ontology_asked_first_in_a_fresh_explorer(store):
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    record = store.add(generate(300, seed=4, expressions_per_class=1.0), filename="big.owl")
+    shown = Explorer(store, max_triples=1000).get(record.id)
+    part = orjson.loads(shown.graph_json(focus="http://example.org/synthetic#C150", depth=1))
+    wanted = [n for n in part["nodes"] if n["kind"] in ("expression", "value")]
+    assert wanted
+    owners = shown._owners
+    # another process: nothing drawn yet, the node is asked before its class
+    fresh = Explorer(store, max_triples=1000).get(record.id).details(store.ntriples_path(record.id))
+    for node in wanted:
+        answer = fresh.entity(node["id"])
+        assert answer["kind"] == node["kind"] and answer["owner"]["id"] == owners[node["id"]]
+        assert answer["manchester"] == shown.details(store.ntriples_path(record.id)).entity(node["id"])["manchester"]
+    with pytest.raises(OntologyNotFoundError):
+        fresh.entity("x:0123456789abcdef")
+
+
+def test_the_details_count_in_the_explorers_bytes(store):
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    record = store.add(generate(400, seed=6), filename="counted.owl")
+    explorer = Explorer(store, max_triples=1000)
+    explored = explorer.get(record.id)
+    before = explored.nbytes
+    assert explorer._cache.weight == before
+    details = explored.details(store.ntriples_path(record.id))
+    assert explored.nbytes == before + details.lines.nbytes > before
+    assert explorer._cache.weight == explored.nbytes  # weighed again, not left at what it held when built
+    details.entity("http://example.org/synthetic#C3")
+    assert explored.nbytes > before + details.lines.nbytes  # what it traced and labelled counts too
+    hierarchy = explored.hierarchy
+    assert explored.nbytes >= before + details.lines.nbytes + hierarchy.nbytes
+    assert explorer._cache.weight == explored.nbytes

@@ -3,13 +3,14 @@ Manchester syntax, the axioms of other entities that use it; for an expression n
 
 from __future__ import annotations
 
-import re
+import mmap
 import threading
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping, MutableMapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyoxigraph as ox
 
 from ..errors import OntologyNotFoundError
@@ -31,12 +32,19 @@ from .graph import (
     _Builder,
 )
 from .manchester import Manchester, literal
+from .neighbourhood import TripleIndex
 
 __all__ = ["Details", "MAX_CHILDREN", "MAX_USED"]
 
 MAX_CHILDREN = 200
 MAX_USED = 200
 _TRACES = 256  # owners whose expression node ids are kept
+_SEARCH_BATCH = 5000  # classes whose expressions are traced at once when looking for an expression's owner
+# Measured with tracemalloc (benchmarks/details.py --weights): the traced expressions of one class, a label
+# looked up, an expression node's owner noted; the lines' own arrays are counted by their size.
+BYTES_PER_TRACE = 20_000
+BYTES_PER_LABEL = 200
+BYTES_PER_OWNER = 200
 OBO = "http://www.geneontology.org/formats/oboInOwl#"
 DOMAIN, RANGE = RDFS + "domain", RDFS + "range"
 DISJOINT, INVERSE = OWL + "disjointWith", OWL + "inverseOf"
@@ -64,70 +72,131 @@ _ANNOTATION_ORDER = {p: i for i, p in enumerate((LABEL, PREF_LABEL, IAO_DEFINITI
                                                   RDFS + "comment", OBO + "hasExactSynonym"))}
 
 
-# The store writes numbers in canonical form ("0.30" as 0.3, nonNegativeInteger as integer), which would change
-# what is shown and the graph's ids (they hash the literal): literals are kept in it as their text instead.
-_KEPT = ox.NamedNode("urn:x-mixing-kb:literal")
-_SEP = "\x1f"
-
-
-# A typed literal of N-Triples; quotes appear nowhere else in that syntax.
-_TYPED = re.compile(rb'"((?:[^"\\\n]|\\.)*)"\^\^<([^>\n]*)>')
+# The lines of the N-Triples file are found by 64-bit keys of their subject's and object's text, computed with
+# numpy a few MB at a time, and parsed only when asked for: no object per triple, no copy of the text (the file
+# is mapped), literals exactly as written (a store would write numbers in canonical form, "0.30" as 0.3, which
+# would change what is shown and the graph's ids, which hash the literal).
 _CHUNK = 8 << 20
+_MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9))
+_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 
 
-def _kept(match: re.Match) -> bytes:
-    return b'"' + match[1] + b"\\u001F" + match[2] + b'"^^<' + _KEPT.value.encode() + b">"
+def _words(buf: Any, size: int, at: np.ndarray) -> np.ndarray:
+    """The 8 bytes of buf at each offset, as little-endian integers (zero past its end)."""
+    out = np.zeros(len(at), dtype=np.uint64)
+    residue = at & 7
+    for k in range(8):
+        count = (size - k) // 8
+        sel = np.flatnonzero(residue == k)
+        if not len(sel):
+            continue
+        q = at[sel] >> 3
+        fits = q < count
+        if count > 0:
+            out[sel[fits]] = np.frombuffer(buf, dtype="<u8", count=count, offset=k)[q[fits]]
+        for i in sel[~fits].tolist():  # the last few bytes of buf
+            out[i] = int.from_bytes(bytes(buf[int(at[i]):int(at[i]) + 8]).ljust(8, b"\0"), "little")
+    return out
 
 
-def _load(store: ox.Store, path: Path) -> None:
-    """The N-Triples file into the store, its typed literals kept as their text, a few MB at a time; parsed
-    apart from the store, whose own loading would rename the blank nodes at every call."""
-    with open(path, "rb") as f:
-        rest = b""
-        while True:
-            block = f.read(_CHUNK)
-            if not block:
-                break
-            block = rest + block
-            cut = block.rfind(b"\n") + 1
-            if cut == 0:
-                rest = block
-                continue
-            block, rest = block[:cut], block[cut:]
-            store.bulk_extend(ox.parse(_TYPED.sub(_kept, block), format=ox.RdfFormat.N_TRIPLES))
-        if rest.strip():
-            store.bulk_extend(ox.parse(_TYPED.sub(_kept, rest), format=ox.RdfFormat.N_TRIPLES))
+def _keys(buf: Any, size: int, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """A 64-bit key of each text buf[start:end]: its length and three 8-byte windows (first, middle, last)."""
+    length = end - start
+    short = np.minimum(length, 7).astype(np.uint64) * np.uint64(8)
+    mask = np.where(length < 8, (np.uint64(1) << short) - np.uint64(1), _ALL)
+    first = _words(buf, size, start) & mask
+    last = _words(buf, size, np.maximum(start, end - 8)) & mask
+    middle = _words(buf, size, start + np.maximum(0, length - 8) // 2) & mask
+    with np.errstate(over="ignore"):
+        return (first * _MIX[0]) ^ (last * _MIX[1]) ^ (middle * _MIX[2]) ^ length.astype(np.uint64)
 
 
-def _literal(text: str) -> ox.Literal:
-    value, _, tail = text.rpartition(_SEP)
-    if tail.startswith("@"):
-        return ox.Literal(value, language=tail[1:])
-    return ox.Literal(value, datatype=ox.NamedNode(tail))
+def _key(text: bytes) -> int:
+    return int(_keys(text, len(text), np.zeros(1, dtype=np.int64), np.full(1, len(text), dtype=np.int64))[0])
+
+
+class _Lines:
+    """The lines of an N-Triples file (one triple each, as this app writes them), by subject and by object."""
+
+    def __init__(self, path: Path) -> None:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            self.map: Any = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
+        starts, s_keys, o_keys = [], [], []
+        buf, pos = self.map, 0
+        while pos < size:
+            end = buf.rfind(b"\n", pos, min(size, pos + _CHUNK)) + 1
+            if end <= pos:  # a line longer than a block
+                end = buf.find(b"\n", pos + _CHUNK) + 1 or size
+            block = np.frombuffer(buf, dtype=np.uint8, count=end - pos, offset=pos)
+            ends = np.flatnonzero(block == 10) + pos
+            if not len(ends) or ends[-1] != end - 1:
+                ends = np.append(ends, end)  # the last line, without its newline
+            first = np.concatenate(([pos], ends[:-1] + 1))
+            spaces = np.flatnonzero(block == 32) + pos
+            sp1 = spaces[np.searchsorted(spaces, first)]
+            sp2 = spaces[np.searchsorted(spaces, sp1 + 1)]
+            starts.append(first)
+            s_keys.append(_keys(buf, size, first, sp1))
+            o_keys.append(_keys(buf, size, sp2 + 1, ends - 2))  # each line ends with " ."
+            pos = end
+        self.starts = np.concatenate([*starts, [size]]).astype(np.int64)
+        self._by_s, self._s_keys = self._sorted(s_keys)
+        self._by_o, self._o_keys = self._sorted(o_keys)
+
+    @staticmethod
+    def _sorted(keys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        values = np.concatenate(keys) if keys else np.zeros(0, dtype=np.uint64)
+        order = np.argsort(values, kind="stable").astype(np.int32)  # stable: the lines stay in the file's order
+        return order, values[order]
+
+    def __len__(self) -> int:
+        return len(self.starts) - 1
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.starts, self._by_s, self._s_keys, self._by_o, self._o_keys))
+
+    def find(self, text: bytes, *, subject: bool) -> list[ox.Quad]:
+        """The triples whose subject (or object) is written text, in the file's order."""
+        keys, rows = (self._s_keys, self._by_s) if subject else (self._o_keys, self._by_o)
+        key = np.uint64(_key(text))
+        i, j = np.searchsorted(keys, key, "left"), np.searchsorted(keys, key, "right")
+        if i == j:
+            return []
+        buf, starts, found = self.map, self.starts, []
+        for row in np.sort(rows[i:j]).tolist():
+            line = buf[starts[row]:starts[row + 1]]
+            if subject:
+                if line.startswith(text) and line[len(text):len(text) + 1] == b" ":
+                    found.append(line)
+            else:
+                body = line.rstrip(b"\r\n")
+                cut = body.find(b" ", body.find(b" ") + 1)
+                if body[cut + 1:len(body) - 2] == text:
+                    found.append(body + b"\n")
+        if not found:
+            return []
+        if not found[-1].endswith(b"\n"):
+            found[-1] += b"\n"
+        return list(ox.parse(input=b"".join(found), format=ox.RdfFormat.N_TRIPLES))
+
+
+def _text(term: Any) -> bytes:
+    """How N-Triples writes a term: <IRI>, or _:label for a blank node."""
+    if isinstance(term, str):
+        node = ox.BlankNode(term[2:]) if term.startswith("_:") else ox.NamedNode(term)
+        return str(node).encode()
+    return str(term).encode()
 
 
 def _term(node: Any) -> Any:
-    """A stored term as plain data: IRI str, "_:label" for a blank node, the literal as it was read."""
+    """A read term as plain data: IRI str, "_:label" for a blank node, the literal as it was written."""
     if isinstance(node, ox.NamedNode):
         return node.value
     if isinstance(node, ox.BlankNode):
         return "_:" + node.value
-    if isinstance(node, ox.Literal) and node.datatype == _KEPT:
-        return _literal(node.value)
     return node
-
-
-def _quad(q: ox.Quad) -> ox.Triple:
-    o = q.object
-    if isinstance(o, ox.Literal) and o.datatype == _KEPT:
-        o = _literal(o.value)
-    return ox.Triple(q.subject, q.predicate, o)
-
-
-def _node(term: Any) -> Any:
-    if isinstance(term, str):
-        return ox.BlankNode(term[2:]) if term.startswith("_:") else ox.NamedNode(term)
-    return term
 
 
 def _is_blank(term: Any) -> bool:
@@ -196,33 +265,81 @@ class _Tracer(_Builder):
         return self
 
 
-class Details:
-    """The /entity answers of one ontology, from its triples in an indexed in-memory store built once."""
+def climb(up: Mapping[str, str], node_id: str) -> str | None:
+    """The top of the chain of up-links from node_id (its class), or None when it has no up-link."""
+    cur, seen = node_id, set()
+    while cur in up and cur not in seen:
+        seen.add(cur)
+        cur = up[cur]
+    return None if cur == node_id else cur
 
-    def __init__(self, path: str | Path, graph: OntologyGraph) -> None:
+
+def _expression_triples(index: TripleIndex, classes: Iterable[int]) -> list[ox.Triple]:
+    """The triples of the expressions that these classes of the index are subclasses of or equivalent to."""
+    term, pred, is_blank = index.ox_term, index.ox_predicate, index.is_blank
+    triples: list[ox.Triple] = []
+    seen: set[int] = set()
+    for c in classes:
+        tops = [o for p, o in index.out(c) if p in (SUBCLASS, EQUIVALENT) and is_blank[o]]
+        if not tops:
+            continue
+        owner = term(c)
+        triples.extend(ox.Triple(owner, pred[p], term(o)) for p, o in index.out(c)
+                       if p in (SUBCLASS, EQUIVALENT) and is_blank[o])
+        stack = tops
+        while stack:
+            b = stack.pop()
+            if b in seen:
+                continue
+            seen.add(b)
+            subject = term(b)
+            for p, o in index.out(b):
+                triples.append(ox.Triple(subject, pred[p], term(o)))
+                if is_blank[o]:
+                    stack.append(o)
+    return triples
+
+
+class Details:
+    """The /entity answers of one ontology, from its N-Triples file, whose lines are found by their terms."""
+
+    def __init__(self, path: str | Path, graph: OntologyGraph, *, index: TripleIndex | None = None,
+                 owners: MutableMapping[str, str] | None = None) -> None:
         self.graph = graph  # the whole graph, or the skeleton of a big ontology: labels and hierarchy
         self.path = Path(path)
-        self.store = ox.Store()
-        _load(self.store, self.path)
+        self.lines = _Lines(self.path)
+        self.index = index  # the graph's own index, for finding the class of an expression node by its id
+        # expression and value node ids -> the class they hang from, noted from the parts drawn so far
+        self.owners: MutableMapping[str, str] = {} if owners is None else owners
+        self._own_owners = owners is None  # else counted by whoever holds them
+        self._searched = 0  # classes of the index whose expressions have been traced for owners
         self._labeller = _Builder(())
         self._labels: dict[str, str] = {}
         self._traces: OrderedDict[str, _Tracer] = OrderedDict()
-        self._all: _Tracer | None = None
         self._up: dict[str, str] | None = None
         self._lock = threading.Lock()
+        self._search_lock = threading.Lock()
         self.write = Manchester(self.describe, self.name)
+
+    @property
+    def nbytes(self) -> int:
+        """An estimate of the memory this holds, from the measured constants above."""
+        return (self.lines.nbytes + BYTES_PER_TRACE * len(self._traces) + BYTES_PER_LABEL * len(self._labels)
+                + BYTES_PER_OWNER * ((len(self.owners) if self._own_owners else 0) + len(self._up or ())))
 
     # ------------------------------------------------------------------ triples
 
     def out(self, term: Any, predicate: str | None = None) -> Iterator[tuple[str, Any]]:
-        pred = ox.NamedNode(predicate) if predicate else None
-        for q in self.store.quads_for_pattern(_node(term), pred, None):
-            yield q.predicate.value, _term(q.object)
+        for q in self.lines.find(_text(term), subject=True):
+            p = q.predicate.value
+            if predicate is None or p == predicate:
+                yield p, _term(q.object)
 
     def into(self, term: Any, predicate: str | None = None) -> Iterator[tuple[Any, str]]:
-        pred = ox.NamedNode(predicate) if predicate else None
-        for q in self.store.quads_for_pattern(None, pred, _node(term)):
-            yield _term(q.subject), q.predicate.value
+        for q in self.lines.find(_text(term), subject=False):
+            p = q.predicate.value
+            if predicate is None or p == predicate:
+                yield _term(q.subject), p
 
     def objects(self, term: Any, predicate: str) -> list:
         return [o for _, o in self.out(term, predicate)]
@@ -275,7 +392,7 @@ class Details:
             if hit is not None:
                 self._traces.move_to_end(owner)
                 return hit
-        quads = [q for q in self.store.quads_for_pattern(ox.NamedNode(owner), None, None)
+        quads = [q for q in self.lines.find(_text(owner), subject=True)
                  if q.predicate.value in (SUBCLASS, EQUIVALENT)]
         stack = [q.object for q in quads if isinstance(q.object, ox.BlankNode)]
         seen: set[str] = set()
@@ -284,27 +401,38 @@ class Details:
             if b.value in seen:
                 continue
             seen.add(b.value)
-            for q in self.store.quads_for_pattern(b, None, None):
+            for q in self.lines.find(str(b).encode(), subject=True):
                 quads.append(q)
                 if isinstance(q.object, ox.BlankNode):
                     stack.append(q.object)
-        tracer = _Tracer(map(_quad, quads)).trace()
+        tracer = _Tracer([q.triple for q in quads]).trace()
         with self._lock:
             self._traces[owner] = tracer
             while len(self._traces) > _TRACES:
                 self._traces.popitem(last=False)
         return tracer
 
-    def _whole_trace(self) -> _Tracer:
-        """The expression node ids of every class, traced once, for looking up a node by its id."""
-        with self._lock:
-            if self._all is None:
-                # the file, read in its order, as the graph was built from it
-                self._all = _Tracer(ox.parse(path=str(self.path), format=ox.RdfFormat.N_TRIPLES)).trace()
-                # only the lookups are kept: the graph the tracer built is not needed
-                for name in ("g", "blank", "types", "labels", "pref", "comments", "sub", "eq", "_canon"):
-                    setattr(self._all, name, type(getattr(self._all, name))())
-            return self._all
+    def _search(self, node_id: str) -> str | None:
+        """The class an expression or value node hangs from, by tracing the expressions of the index's classes,
+        a batch at a time, until it turns up; what is found on the way is noted for the next ones."""
+        with self._search_lock:
+            owner = self.owners.get(node_id)
+            if owner is not None:
+                return owner
+            if self.index is None:
+                self.index = TripleIndex.read(self.path)
+            index = self.index
+            classes = index.classes
+            while self._searched < len(classes):
+                batch = classes[self._searched:self._searched + _SEARCH_BATCH].tolist()
+                self._searched += len(batch)
+                tracer = _Tracer(_expression_triples(index, batch)).trace()
+                for nid, found in tracer.owner_of.items():
+                    self.owners.setdefault(nid, found)
+                owner = self.owners.get(node_id)
+                if owner is not None:
+                    return owner
+            return None
 
     def _graph_owner(self, node_id: str) -> str | None:
         """The class an expression or value node hangs from in a whole graph, by its edges."""
@@ -315,26 +443,24 @@ class Details:
                     if edge.target.startswith(("x:", "v:")):
                         up.setdefault(edge.target, edge.source)
                 self._up = up
-        cur, seen = node_id, set()
-        while cur in self._up and cur not in seen:
-            seen.add(cur)
-            cur = self._up[cur]
-        return None if cur == node_id else cur
+        return climb(self._up, node_id)
 
     def _expression(self, node_id: str) -> tuple[str, Any, bool] | None:
         """(owner class, blank node or value, is a value) of an expression or value node id."""
         if self.graph.edges:  # a whole graph: its edges lead to the owner, whose axioms alone are traced
             owner = self._graph_owner(node_id)
-            if owner is None:
-                return None
-            tracer = self._owner_trace(owner)
         else:
             # most often the class of the node was just asked about, and its axioms are traced already
             with self._lock:
                 traced = next((t for t in reversed(self._traces.values()) if node_id in t.owner_of), None)
-            tracer = traced or self._whole_trace()
-            owner = tracer.owner_of.get(node_id)
-        if owner is None or node_id not in tracer.owner_of:
+            if traced is not None:
+                owner = traced.owner_of[node_id]
+            else:  # drawn in a part of the graph, or else found among the classes' expressions
+                owner = self.owners.get(node_id) or self._search(node_id)
+        if owner is None:
+            return None
+        tracer = self._owner_trace(owner)
+        if node_id not in tracer.owner_of:
             return None
         if node_id in tracer.blank_of:
             return owner, tracer.blank_of[node_id], False

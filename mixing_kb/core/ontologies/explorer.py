@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import orjson
@@ -18,7 +20,7 @@ from ..admission import Admission
 from ..cache import Cache, release_memory
 from ..errors import OntologyNotFoundError
 from ..namespaces import local_name
-from .entity import Details
+from .entity import BYTES_PER_OWNER, Details, climb
 from .graph import OntologyGraph, build_graph
 from .hierarchy import Hierarchy
 from .layout import radial_layout
@@ -38,6 +40,8 @@ GRAPH_MAX_TRIPLES = 250_000
 BYTES_PER_ELEMENT = 1100
 _SWEEP_S = 5.0  # how often a worker looks for ontologies that another worker deleted
 BYTES_PER_CLASS = 400
+_MAX_OWNERS = 200_000  # expression node owners noted from the parts drawn
+_REWEIGH_BYTES = 1 << 20  # growth that has the cache weigh an entry again
 
 
 @dataclass
@@ -55,6 +59,10 @@ class Explored:
     _hierarchy_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
     _details: Details | None = field(default=None, repr=False)
     _details_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    # expression and value node ids of the parts drawn -> the class each hangs from, for their details
+    _owners: dict[str, str] = field(default_factory=dict, repr=False)
+    grown: Callable[[], None] | None = field(default=None, repr=False)  # called when it holds more than before
+    _weighed: int = field(default=0, repr=False)  # what nbytes was when the cache last weighed it
 
     @property
     def partial(self) -> bool:
@@ -67,11 +75,28 @@ class Explored:
             if self.hood is None:
                 raise ValueError("This ontology was explored without its index.")
             part = self.hood.around(focus, depth=depth, limit=limit) if focus else self.hood.top(limit=limit)
+            if self.graph is None:
+                self._note_owners(part)
+                self._grew()
             return orjson.dumps(part)
         key = (self.key, tuple(sorted(set(views))))
         if self.json is None:
             return self._whole_json(key[1])
         return self.json.get_or_build(key, lambda: self._whole_json(key[1]))
+
+    def _note_owners(self, part: dict) -> None:
+        """The class each expression and value node of a part hangs from, by its edges."""
+        up: dict[str, str] = {}
+        for edge in part["edges"]:
+            if edge["to"].startswith(("x:", "v:")):
+                up.setdefault(edge["to"], edge["from"])
+        owners = self._owners
+        if len(owners) > _MAX_OWNERS:
+            owners.clear()
+        for node_id in up:
+            owner = climb(up, node_id)
+            if owner is not None:
+                owners.setdefault(node_id, owner)
 
     def _whole_json(self, views: tuple[str, ...]) -> bytes:
         assert self.graph is not None
@@ -87,6 +112,7 @@ class Explored:
     @property
     def hierarchy(self) -> Hierarchy:
         """The class hierarchy for the tree, built on first use from the index, labelled as the graph is."""
+        fresh = False
         with self._hierarchy_lock:
             if self._hierarchy is None:
                 if self.hood is None:
@@ -94,7 +120,10 @@ class Explored:
                 graph = self.hood.whole
                 labels = {i: n.label for i, n in graph.nodes.items()} if graph is not None else None
                 self._hierarchy = Hierarchy(self.hood.index, labels)
-            return self._hierarchy
+                fresh = True
+            built = self._hierarchy
+        self._grew(fresh)
+        return built
 
     def positions(self) -> dict[str, tuple[float, float]]:
         if self._positions is None:
@@ -104,15 +133,35 @@ class Explored:
 
     def details(self, ntriples: Path) -> Details:
         """The entity details, built on first use from the ontology's N-Triples file."""
+        fresh = False
         with self._details_lock:
             if self._details is None:
-                self._details = Details(ntriples, self.index.graph)
-            return self._details
+                index = self.hood.index if self.hood is not None else None
+                self._details = Details(ntriples, self.index.graph, index=index, owners=self._owners)
+                fresh = True
+            built = self._details
+        self._grew(fresh)
+        return built
+
+    def _grew(self, built: bool = False) -> None:
+        """Tell the cache that holds this when a part was built, or it has grown much since it was weighed."""
+        if self.grown is not None and (built or self.nbytes > self._weighed + max(_REWEIGH_BYTES, self._weighed // 8)):
+            self.grown()
+
+    def weigh(self) -> int:
+        """nbytes, noted as what the cache holds it at."""
+        self._weighed = self.nbytes
+        return self._weighed
 
     @property
     def nbytes(self) -> int:
         """An estimate of the memory this holds, from the measured constants above."""
         size = self.hood.index.nbytes if self.hood is not None else 0
+        if self._hierarchy is not None:
+            size += self._hierarchy.nbytes
+        if self._details is not None:
+            size += self._details.nbytes
+        size += BYTES_PER_OWNER * len(self._owners)
         if self.graph is not None:
             return size + BYTES_PER_ELEMENT * (len(self.graph.nodes) + len(self.graph.edges))
         return size + BYTES_PER_CLASS * len(self.index.ids)
@@ -129,7 +178,7 @@ class Explorer:
         self.max_triples = max_triples
         # three quarters for graphs and indexes, one for their JSON; a graph alone over the budget is
         # still kept (rebuilding it at every request would cost more), which the threshold bounds
-        self._cache: Cache[tuple, Explored] = Cache(size, maxweight=max_bytes * 3 // 4, weigh=lambda e: e.nbytes)
+        self._cache: Cache[tuple, Explored] = Cache(size, maxweight=max_bytes * 3 // 4, weigh=Explored.weigh)
         self._json: Cache[tuple, bytes] = Cache(4 * size, maxweight=max_bytes // 4, weigh=len, keep_oversized=False)
         self._swept = time.monotonic()
 
@@ -145,6 +194,11 @@ class Explorer:
         with self.admission.admit() if self.admission is not None else nullcontext():
             # one build per key at a time
             return self._cache.get_or_build(key, lambda: self._explore(ontology_id, key, record))
+
+    def _reweigh(self, key: tuple, explored: Explored) -> None:
+        """Weigh an entry again, now that it holds more (details, hierarchy), dropping others past the budget."""
+        if self._cache.get(key) is explored:
+            self._cache.put(key, explored)
 
     def sweep(self) -> None:
         """Drop what is kept of ontologies deleted or replaced since, by this worker or another."""
@@ -181,11 +235,15 @@ class Explorer:
             index = self.store.index(ontology_id)
             if len(index) <= self.max_triples:
                 graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
-                return Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
-                                key, self._json)
-            classes = skeleton(index)
-            hood = Neighbourhood(index, whole=classes)
-            return Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key, self._json)
+                explored = Explored(graph, ClassIndex(graph), QueryBuilder(graph), Neighbourhood(index, whole=graph),
+                                    key, self._json)
+            else:
+                classes = skeleton(index)
+                hood = Neighbourhood(index, whole=classes)
+                explored = Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key,
+                                    self._json)
+            explored.grown = partial(self._reweigh, key, explored)
+            return explored
         finally:
             release_memory()  # the parse and the build leave much garbage behind
 

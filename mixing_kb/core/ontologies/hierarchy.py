@@ -18,6 +18,10 @@ from .neighbourhood import TripleIndex
 __all__ = ["Hierarchy", "MAX_PATHS"]
 
 MAX_PATHS = 10
+# Measured with tracemalloc (benchmarks/details.py --weights): besides its arrays, the lists and lookup table
+# of the classes' IRIs, labels and depths, a class's label (shared with the graph's when it has one) and its
+# local name otherwise.
+BYTES_PER_CLASS = 250
 _MAX_STEPS = 20_000  # partial paths looked at for one class: many-parent lattices have exponentially many paths
 
 
@@ -76,6 +80,13 @@ class Hierarchy:
 
     def __len__(self) -> int:
         return len(self.iris)
+
+    @property
+    def nbytes(self) -> int:
+        """An estimate of the memory this holds: its arrays, and the measured constant a class."""
+        arrays = (self._kids, self._kid_rows, self._ups, self._up_rows, self.children_count, self.parents_count,
+                  self.descendants_count, self.top)
+        return sum(a.nbytes for a in arrays) + BYTES_PER_CLASS * len(self.iris)
 
     def find(self, iri: str, *, field: str = "parent") -> int:
         """The position of a named class; RequestError (on field) when the ontology has no such class."""
