@@ -3,6 +3,7 @@ for whole graphs and for ontologies explored in parts."""
 
 from __future__ import annotations
 
+import numpy as np
 import orjson
 import pytest
 
@@ -153,6 +154,16 @@ def test_loading_in_small_blocks_gives_the_same_answers(store, whole, monkeypatc
         assert small.entity(iri) == details.entity(iri)
 
 
+def test_lines_whose_keys_collide_are_told_apart_by_their_text(store, whole, monkeypatch):
+    _, details = whole
+    same = {iri: details.entity(iri) for iri in (EX + "A", EX + "B", EX + "C", EX + "holds", EX + "bob")}
+    monkeypatch.setattr(entity, "_keys", lambda buf, size, start, end: np.zeros(len(start), dtype=np.uint64))
+    _, colliding = _explored(store, TTL, "colliding.ttl")
+    assert len(set(colliding.lines._s_keys.tolist())) == 1  # every line under one key
+    for iri, answer in same.items():
+        assert colliding.entity(iri) == answer
+
+
 def test_partial_mode_answers_as_the_whole_graph_does(store, whole):
     explored, details = whole
     part, part_details = _explored(store, TTL, "part.ttl", max_triples=5)
@@ -217,6 +228,12 @@ def test_an_expression_node_of_a_big_ontology_asked_first_in_a_fresh_explorer(st
         assert answer["manchester"] == shown.details(store.ntriples_path(record.id)).entity(node["id"])["manchester"]
     with pytest.raises(OntologyNotFoundError):
         fresh.entity("x:0123456789abcdef")
+    # in another, the class asked first: its part's nodes are found among its neighbours' expressions alone
+    again = Explorer(store, max_triples=1000).get(record.id).details(store.ntriples_path(record.id))
+    again.entity("http://example.org/synthetic#C150")
+    for node in wanted:
+        assert again.entity(node["id"])["owner"]["id"] == owners[node["id"]]
+    assert again._searched == 0
 
 
 def test_the_details_count_in_the_explorers_bytes(store):

@@ -39,12 +39,13 @@ __all__ = ["Details", "MAX_CHILDREN", "MAX_USED"]
 MAX_CHILDREN = 200
 MAX_USED = 200
 _TRACES = 256  # owners whose expression node ids are kept
+_RECENT = 8  # classes asked about lately whose neighbours are looked at first for an expression's owner
 _SEARCH_BATCH = 5000  # classes whose expressions are traced at once when looking for an expression's owner
 # Measured with tracemalloc (benchmarks/details.py --weights): the traced expressions of one class, a label
 # looked up, an expression node's owner noted; the lines' own arrays are counted by their size.
-BYTES_PER_TRACE = 20_000
-BYTES_PER_LABEL = 200
-BYTES_PER_OWNER = 200
+BYTES_PER_TRACE = 10_000
+BYTES_PER_LABEL = 100
+BYTES_PER_OWNER = 160
 OBO = "http://www.geneontology.org/formats/oboInOwl#"
 DOMAIN, RANGE = RDFS + "domain", RDFS + "range"
 DISJOINT, INVERSE = OWL + "disjointWith", OWL + "inverseOf"
@@ -143,6 +144,8 @@ class _Lines:
         self.starts = np.concatenate([*starts, [size]]).astype(np.int64)
         self._by_s, self._s_keys = self._sorted(s_keys)
         self._by_o, self._o_keys = self._sorted(o_keys)
+        if size and hasattr(mmap, "MADV_DONTNEED"):
+            self.map.madvise(mmap.MADV_DONTNEED)  # the pages read for the keys: read again as lines are asked for
 
     @staticmethod
     def _sorted(keys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -274,6 +277,45 @@ def climb(up: Mapping[str, str], node_id: str) -> str | None:
     return None if cur == node_id else cur
 
 
+def _near(index: TripleIndex, node: int) -> set[int]:
+    """The class and the named classes a part drawn around it shows: its named super- and subclasses, the
+    classes its expressions name, and the owners of the expressions that name it (up from blank subjects)."""
+    is_blank = index.is_blank
+    found = {node}
+    up = []
+    for s, _ in index.into(node):
+        if is_blank[s]:
+            up.append(s)
+        else:
+            found.add(s)
+    down = []
+    for p, o in index.out(node):
+        if is_blank[o]:
+            down.append(o)
+        elif p in (SUBCLASS, EQUIVALENT):
+            found.add(o)
+    seen: set[int] = set()
+    while up:
+        b = up.pop()
+        if b not in seen:
+            seen.add(b)
+            for s, _ in index.into(b):
+                if is_blank[s]:
+                    up.append(s)
+                else:
+                    found.add(s)
+    while down:
+        b = down.pop()
+        if b not in seen:
+            seen.add(b)
+            for _, o in index.out(b):
+                if is_blank[o]:
+                    down.append(o)
+                elif isinstance(index.terms[o], str):
+                    found.add(o)
+    return {c for c in found if index.is_class(c)}
+
+
 def _expression_triples(index: TripleIndex, classes: Iterable[int]) -> list[ox.Triple]:
     """The triples of the expressions that these classes of the index are subclasses of or equivalent to."""
     term, pred, is_blank = index.ox_term, index.ox_predicate, index.is_blank
@@ -313,6 +355,7 @@ class Details:
         self.owners: MutableMapping[str, str] = {} if owners is None else owners
         self._own_owners = owners is None  # else counted by whoever holds them
         self._searched = 0  # classes of the index whose expressions have been traced for owners
+        self._near_done: set[int] = set()  # classes whose neighbours' expressions have been traced
         self._labeller = _Builder(())
         self._labels: dict[str, str] = {}
         self._traces: OrderedDict[str, _Tracer] = OrderedDict()
@@ -422,17 +465,34 @@ class Details:
             if self.index is None:
                 self.index = TripleIndex.read(self.path)
             index = self.index
+            # first the classes a part drawn around a class asked about lately would show: most often the
+            # node was drawn there
+            with self._lock:
+                recent = list(self._traces)[-_RECENT:]
+            near: set[int] = set()
+            for iri in recent:
+                node = index.id(iri)
+                if node is not None and node not in self._near_done:
+                    self._near_done.add(node)
+                    near |= _near(index, node)
+            if near:
+                self._note(_Tracer(_expression_triples(index, sorted(near))).trace())
+                owner = self.owners.get(node_id)
+                if owner is not None:
+                    return owner
             classes = index.classes
             while self._searched < len(classes):
                 batch = classes[self._searched:self._searched + _SEARCH_BATCH].tolist()
                 self._searched += len(batch)
-                tracer = _Tracer(_expression_triples(index, batch)).trace()
-                for nid, found in tracer.owner_of.items():
-                    self.owners.setdefault(nid, found)
+                self._note(_Tracer(_expression_triples(index, batch)).trace())
                 owner = self.owners.get(node_id)
                 if owner is not None:
                     return owner
             return None
+
+    def _note(self, tracer: _Tracer) -> None:
+        for nid, found in tracer.owner_of.items():
+            self.owners.setdefault(nid, found)
 
     def _graph_owner(self, node_id: str) -> str | None:
         """The class an expression or value node hangs from in a whole graph, by its edges."""

@@ -21,7 +21,7 @@ MAX_PATHS = 10
 # Measured with tracemalloc (benchmarks/details.py --weights): besides its arrays, the lists and lookup table
 # of the classes' IRIs, labels and depths, a class's label (shared with the graph's when it has one) and its
 # local name otherwise.
-BYTES_PER_CLASS = 250
+BYTES_PER_CLASS = 100
 _MAX_STEPS = 20_000  # partial paths looked at for one class: many-parent lattices have exponentially many paths
 
 
