@@ -154,10 +154,21 @@ def test_loading_in_small_blocks_gives_the_same_answers(store, whole, monkeypatc
         assert small.entity(iri) == details.entity(iri)
 
 
+def test_the_key_of_a_text_is_the_key_its_line_is_filed_under():
+    texts = [b"", b"<a>", b"_:b1", b'"0.30"^^<http://www.w3.org/2001/XMLSchema#decimal>', b"<http://example.org/d#A>",
+             "\"\u00e9t\u00e9\"@fr".encode(), b"x" * 7, b"y" * 8, b"z" * 9, bytes(range(256))]
+    buf = b" ".join(texts) + b"\n"
+    starts = np.cumsum([0] + [len(t) + 1 for t in texts[:-1]])
+    filed = entity._keys(buf, len(buf), starts, starts + np.array([len(t) for t in texts]))
+    assert [entity._key(t) for t in texts] == filed.tolist()
+    assert len(set(filed.tolist())) == len(texts)
+
+
 def test_lines_whose_keys_collide_are_told_apart_by_their_text(store, whole, monkeypatch):
     _, details = whole
     same = {iri: details.entity(iri) for iri in (EX + "A", EX + "B", EX + "C", EX + "holds", EX + "bob")}
     monkeypatch.setattr(entity, "_keys", lambda buf, size, start, end: np.zeros(len(start), dtype=np.uint64))
+    monkeypatch.setattr(entity, "_key", lambda text: 0)
     _, colliding = _explored(store, TTL, "colliding.ttl")
     assert len(set(colliding.lines._s_keys.tolist())) == 1  # every line under one key
     for iri, answer in same.items():

@@ -80,6 +80,7 @@ _ANNOTATION_ORDER = {p: i for i, p in enumerate((LABEL, PREF_LABEL, IAO_DEFINITI
 _CHUNK = 8 << 20
 _MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9))
 _ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+_MASK = (1 << 64) - 1
 
 
 def _words(buf: Any, size: int, at: np.ndarray) -> np.ndarray:
@@ -113,7 +114,16 @@ def _keys(buf: Any, size: int, start: np.ndarray, end: np.ndarray) -> np.ndarray
 
 
 def _key(text: bytes) -> int:
-    return int(_keys(text, len(text), np.zeros(1, dtype=np.int64), np.full(1, len(text), dtype=np.int64))[0])
+    """_keys of one text, in plain Python (numpy's overhead would be most of the time of a lookup)."""
+    n = len(text)
+    if n < 8:
+        first = last = middle = int.from_bytes(text, "little")
+    else:
+        first, last = int.from_bytes(text[:8], "little"), int.from_bytes(text[n - 8:], "little")
+        at = (n - 8) // 2
+        middle = int.from_bytes(text[at:at + 8], "little")
+    m0, m1, m2 = (int(m) for m in _MIX)
+    return ((first * m0) & _MASK) ^ ((last * m1) & _MASK) ^ ((middle * m2) & _MASK) ^ n
 
 
 class _Lines:
@@ -144,8 +154,8 @@ class _Lines:
         self.starts = np.concatenate([*starts, [size]]).astype(np.int64)
         self._by_s, self._s_keys = self._sorted(s_keys)
         self._by_o, self._o_keys = self._sorted(o_keys)
-        if size and hasattr(mmap, "MADV_DONTNEED"):
-            self.map.madvise(mmap.MADV_DONTNEED)  # the pages read for the keys: read again as lines are asked for
+        if isinstance(buf, mmap.mmap) and hasattr(mmap, "MADV_DONTNEED"):
+            buf.madvise(mmap.MADV_DONTNEED)  # the pages read for the keys: read again as lines are asked for
 
     @staticmethod
     def _sorted(keys: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -342,6 +352,16 @@ def _expression_triples(index: TripleIndex, classes: Iterable[int]) -> list[ox.T
     return triples
 
 
+class _Finder(_Tracer):
+    """The tracer, drawing no edges and titling no nodes: only the node ids and their owners are wanted."""
+
+    def edge(self, source, target, label, kind, via, pattern) -> None:
+        return None
+
+    def title(self, iri: str, label: str) -> str:
+        return ""
+
+
 class Details:
     """The /entity answers of one ontology, from its N-Triples file, whose lines are found by their terms."""
 
@@ -476,7 +496,7 @@ class Details:
                     self._near_done.add(node)
                     near |= _near(index, node)
             if near:
-                self._note(_Tracer(_expression_triples(index, sorted(near))).trace())
+                self._note(_Finder(_expression_triples(index, sorted(near))).trace())
                 owner = self.owners.get(node_id)
                 if owner is not None:
                     return owner
@@ -484,7 +504,7 @@ class Details:
             while self._searched < len(classes):
                 batch = classes[self._searched:self._searched + _SEARCH_BATCH].tolist()
                 self._searched += len(batch)
-                self._note(_Tracer(_expression_triples(index, batch)).trace())
+                self._note(_Finder(_expression_triples(index, batch)).trace())
                 owner = self.owners.get(node_id)
                 if owner is not None:
                     return owner

@@ -62,7 +62,8 @@ class Explored:
     # expression and value node ids of the parts drawn -> the class each hangs from, for their details
     _owners: dict[str, str] = field(default_factory=dict, repr=False)
     grown: Callable[[], None] | None = field(default=None, repr=False)  # called when it holds more than before
-    _weighed: int = field(default=0, repr=False)  # what nbytes was when the cache last weighed it
+    _weighed: int = field(default=0, repr=False)
+    _index_bytes: int | None = field(default=None, repr=False)  # what nbytes was when the cache last weighed it
 
     @property
     def partial(self) -> bool:
@@ -75,8 +76,7 @@ class Explored:
             if self.hood is None:
                 raise ValueError("This ontology was explored without its index.")
             part = self.hood.around(focus, depth=depth, limit=limit) if focus else self.hood.top(limit=limit)
-            if self.graph is None:
-                self._note_owners(part)
+            if self.graph is None and self._note_owners(part):
                 self._grew()
             return orjson.dumps(part)
         key = (self.key, tuple(sorted(set(views))))
@@ -84,8 +84,8 @@ class Explored:
             return self._whole_json(key[1])
         return self.json.get_or_build(key, lambda: self._whole_json(key[1]))
 
-    def _note_owners(self, part: dict) -> None:
-        """The class each expression and value node of a part hangs from, by its edges."""
+    def _note_owners(self, part: dict) -> int:
+        """Note the class each expression and value node of a part hangs from, by its edges; how many were new."""
         up: dict[str, str] = {}
         for edge in part["edges"]:
             if edge["to"].startswith(("x:", "v:")):
@@ -93,10 +93,12 @@ class Explored:
         owners = self._owners
         if len(owners) > _MAX_OWNERS:
             owners.clear()
+        before = len(owners)
         for node_id in up:
             owner = climb(up, node_id)
             if owner is not None:
                 owners.setdefault(node_id, owner)
+        return len(owners) - before
 
     def _whole_json(self, views: tuple[str, ...]) -> bytes:
         assert self.graph is not None
@@ -156,7 +158,9 @@ class Explored:
     @property
     def nbytes(self) -> int:
         """An estimate of the memory this holds, from the measured constants above."""
-        size = self.hood.index.nbytes if self.hood is not None else 0
+        if self._index_bytes is None:  # the index never changes: counted once
+            self._index_bytes = self.hood.index.nbytes if self.hood is not None else 0
+        size = self._index_bytes
         if self._hierarchy is not None:
             size += self._hierarchy.nbytes
         if self._details is not None:
