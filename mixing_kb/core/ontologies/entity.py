@@ -19,6 +19,7 @@ from .graph import (
     _OPAQUE,
     CLASS_TYPES,
     EQUIVALENT,
+    EXPRESSION_PREDICATES,
     IAO_DEFINITION,
     LABEL,
     NOTHING,
@@ -326,32 +327,6 @@ def _near(index: TripleIndex, node: int) -> set[int]:
     return {c for c in found if index.is_class(c)}
 
 
-def _expression_triples(index: TripleIndex, classes: Iterable[int]) -> list[ox.Triple]:
-    """The triples of the expressions that these classes of the index are subclasses of or equivalent to."""
-    term, pred, is_blank = index.ox_term, index.ox_predicate, index.is_blank
-    triples: list[ox.Triple] = []
-    seen: set[int] = set()
-    for c in classes:
-        tops = [o for p, o in index.out(c) if p in (SUBCLASS, EQUIVALENT) and is_blank[o]]
-        if not tops:
-            continue
-        owner = term(c)
-        triples.extend(ox.Triple(owner, pred[p], term(o)) for p, o in index.out(c)
-                       if p in (SUBCLASS, EQUIVALENT) and is_blank[o])
-        stack = tops
-        while stack:
-            b = stack.pop()
-            if b in seen:
-                continue
-            seen.add(b)
-            subject = term(b)
-            for p, o in index.out(b):
-                triples.append(ox.Triple(subject, pred[p], term(o)))
-                if is_blank[o]:
-                    stack.append(o)
-    return triples
-
-
 class _Finder(_Tracer):
     """The tracer, drawing no edges and titling no nodes: only the node ids and their owners are wanted."""
 
@@ -360,6 +335,41 @@ class _Finder(_Tracer):
 
     def title(self, iri: str, label: str) -> str:
         return ""
+
+
+def _finder(index: TripleIndex, classes: Iterable[int]) -> _Finder:
+    """The tracer of the expressions that these classes of the index are subclasses of or equivalent to, its
+    tables filled from the index's rows as the graph builder's one pass over the triples fills them."""
+    finder = _Finder(())
+    terms, is_blank = index.terms, index.is_blank
+    blanks, seen = finder.blank, set()
+    expression = EXPRESSION_PREDICATES
+
+    def key(o: int) -> Any:
+        return f"_:b{o}" if is_blank[o] else terms[o]
+
+    for c in classes:
+        tops = [(p, o) for p, o in index.out(c) if (p == SUBCLASS or p == EQUIVALENT) and is_blank[o]]
+        if not tops:
+            continue
+        owner = terms[c]
+        for p, o in tops:
+            (finder.sub if p == SUBCLASS else finder.eq).append((owner, f"_:b{o}"))
+        stack = [o for _, o in tops]
+        while stack:
+            b = stack.pop()
+            if b in seen:
+                continue
+            seen.add(b)
+            props: dict[str, list] = {}
+            for p, o in index.out(b):
+                if is_blank[o]:
+                    stack.append(o)
+                if p in expression:
+                    props.setdefault(p, []).append(key(o))
+            if props:
+                blanks[f"_:b{b}"] = props
+    return finder
 
 
 class Details:
@@ -496,7 +506,7 @@ class Details:
                     self._near_done.add(node)
                     near |= _near(index, node)
             if near:
-                self._note(_Finder(_expression_triples(index, sorted(near))).trace())
+                self._note(_finder(index, sorted(near)).trace())
                 owner = self.owners.get(node_id)
                 if owner is not None:
                     return owner
@@ -504,7 +514,7 @@ class Details:
             while self._searched < len(classes):
                 batch = classes[self._searched:self._searched + _SEARCH_BATCH].tolist()
                 self._searched += len(batch)
-                self._note(_Finder(_expression_triples(index, batch)).trace())
+                self._note(_finder(index, batch).trace())
                 owner = self.owners.get(node_id)
                 if owner is not None:
                     return owner
