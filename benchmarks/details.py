@@ -214,8 +214,9 @@ def one(way: str, what: str, instance: str, oid: str, extra: str) -> None:
 
     if what in ("class", "expression"):
         first = asked["classes"][0] if what == "class" else asked["expressions"][0]
-        before = rss_mb()
+        before, cpu = rss_mb(), time.process_time()
         out["first_s"] = get(base + "/entity", id=first)
+        out["first_cpu_s"] = time.process_time() - cpu  # all the process's threads: less shaken by neighbours
         out["rss_mb"] = rss_mb() - before
         classes = [get(base + "/entity", id=c) for c in asked["classes"][1:]]
         exprs = [get(base + "/entity", id=x) for x in asked["expressions"][1:]]
@@ -362,9 +363,14 @@ def main(argv: list[str] | None = None) -> int:
               f"   ratio {ratio}")
 
     line("first /entity of a class (s)", project["class"]["first_s"], baseline["class"]["first_s"])
+    line("  its CPU time (s)", project["class"]["first_cpu_s"], baseline["class"]["first_cpu_s"])
     line("  memory it kept (RSS MB)", project["class"]["rss_mb"], baseline["class"]["rss_mb"], "MB")
     old_expr = baseline.get("expression", {}).get("first_s")
     line("first /entity of an expression node, none drawn (s)", project["expression"]["first_s"], old_expr)
+    line("  its CPU time (s)", project["expression"]["first_cpu_s"],
+         baseline.get("expression", {}).get("first_cpu_s"))
+    line("  memory it kept (RSS MB)", project["expression"]["rss_mb"], baseline.get("expression", {}).get("rss_mb"),
+         "MB")
     for key, name in (("class_median_ms", "/entity of a class, median (ms)"), ("class_p95_ms", "  p95 (ms)"),
                       ("expr_median_ms", "/entity of an expression node, median (ms)"), ("expr_p95_ms", "  p95 (ms)")):
         line(name, project["class"][key], baseline["class"][key], "ms")
