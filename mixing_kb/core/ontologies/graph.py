@@ -733,7 +733,7 @@ class _Builder:
         for start in first:
             path: list[str] = []
             on_path: set[str] = set()
-            cur: str | None = start
+            cur = start
             while cur not in memo:
                 if cur not in first or cur in on_path:
                     path = []  # a cycle, or a parent that is no class node
