@@ -79,32 +79,9 @@ def radial_layout(graph: OntologyGraph) -> dict[str, tuple[float, float]]:
             pos[child] = (r * math.cos(angle), r * math.sin(angle))
             begin += span
 
-    # Satellites (expressions, values, datatypes, individuals) next to their first owner.
-    owner_of: dict[str, str] = {}
-    for edge in graph.edges:
-        if edge.target not in owner_of and nodes[edge.target].kind not in ("class", "thing"):
-            owner_of[edge.target] = edge.source
-    placed_around: dict[str, int] = defaultdict(int)
-    pending = [n for n in nodes if n not in pos]
-    for _ in range(8):  # satellites of satellites, a few levels deep
-        rest = []
-        for node_id in pending:
-            owner = owner_of.get(node_id)
-            if owner is None or owner not in pos:
-                rest.append(node_id)
-                continue
-            ox, oy = pos[owner]
-            k = placed_around[owner]
-            placed_around[owner] += 1
-            base = math.atan2(oy, ox) if (ox or oy) else 0.0
-            angle = base + (k - 1.5) * 0.5
-            dist = SATELLITE * (1 + k // 6)
-            pos[node_id] = (ox + dist * math.cos(angle), oy + dist * math.sin(angle))
-        pending = rest
-        if not pending:
-            break
-    for i, node_id in enumerate(pending):
-        pos[node_id] = (-ring + 30.0 * (i % 40), -ring - 30.0 * (i // 40))
+    # Satellites (expressions, values, datatypes, individuals) next to their first owner: six to a ring, Thing's own in
+    # a fan like every owner's, the ownerless above the first ring, so that the overview keeps the positions it had.
+    _satellites(graph, pos, per_ring=6, around_centre=False, leftovers=(-ring, -ring), leftover_row=-30.0)
     return _rounded(pos)
 
 
@@ -176,8 +153,11 @@ def _levels(start: str, links: dict[str, list[str]], nodes: dict) -> list[list[s
     return out
 
 
-def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]]) -> None:
-    """Expressions, values and datatypes fanned out beside their first owner, away from the centre."""
+def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]], *, per_ring: int = 7,
+                around_centre: bool = True, leftovers: tuple[float, float] = (-GAP * 2, ROW * 3),
+                leftover_row: float = 30.0) -> None:
+    """Non-class nodes beside their first owner, per_ring to a ring, fanned away from the centre (the centre's own all
+    around it if around_centre); the ownerless in rows of 40 from leftovers, leftover_row apart."""
     nodes = graph.nodes
     owner_of: dict[str, str] = {}
     for edge in graph.edges:
@@ -195,14 +175,15 @@ def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]]) -> No
             ox, oy = pos[owner]
             k = around[owner]
             around[owner] += 1
-            if ox or oy:  # away from the centre, fanned
-                angle = math.atan2(oy, ox) + (k - 1.5) * 0.5
-            else:  # the focus's own: all around it
-                angle = k * 2 * math.pi / 7 + math.pi / 14
-            dist = SATELLITE * (1 + k // 7)
+            if around_centre and not (ox or oy):  # the focus's own: all around it
+                angle = k * 2 * math.pi / per_ring + math.pi / (2 * per_ring)
+            else:  # away from the centre, fanned
+                angle = (math.atan2(oy, ox) if (ox or oy) else 0.0) + (k - 1.5) * 0.5
+            dist = SATELLITE * (1 + k // per_ring)
             pos[node_id] = (ox + dist * math.cos(angle), oy + dist * math.sin(angle))
         pending = rest
         if not pending:
             break
+    x0, y0 = leftovers
     for i, node_id in enumerate(pending):
-        pos[node_id] = (-GAP * 2 + 30.0 * (i % 40), ROW * 3 + 30.0 * (i // 40))
+        pos[node_id] = (x0 + 30.0 * (i % 40), y0 + leftover_row * (i // 40))
