@@ -117,6 +117,17 @@ def test_the_mixing_graph_is_drawn_with_its_legend(page):
     screenshot(page, "graph")
 
 
+def test_the_opening_graph_and_every_module_are_fetched_once(page):
+    open_graph(page)
+    entries = page.evaluate("performance.getEntriesByType('resource')"
+                            ".map(e => [new URL(e.name).pathname, e.initiatorType])")
+    paths = [p for p, _ in entries]
+    # the page's preload of the graph is the answer main.js reads: one request, made by the page's link
+    assert [i for p, i in entries if p == "/api/ontologies/mixing/graph"] == ["link"]
+    modules = [p for p in paths if p.startswith("/static/js/")]
+    assert "/static/js/tree.js" in modules and len(modules) == len(set(modules))
+
+
 def test_hovering_a_node_shows_its_title_and_clicking_it_shows_its_details(page):
     open_graph(page)
     x, y = node_point(page, f"{MIX}Whisk")

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import pytest
 
 from app import create_app
 from mixing_kb.core.knowledge import DEFAULT_ONTOLOGY
 
 VIS = "/vendor/vis-network/standalone/umd/vis-network.min.js"
+JS = Path(__file__).resolve().parents[1] / "mixing_kb" / "web" / "static" / "js"
+IMPORT = re.compile(r"""^import [^;]*? from '\./([\w-]+\.js)';""", re.M)
+GRAPH_PRELOAD = re.compile(r'<link rel="preload" as="fetch" crossorigin="anonymous"\s+'
+                           r'href="/api/ontologies/mixing/graph">')
 
 
 @pytest.fixture
@@ -45,3 +52,22 @@ def test_without_node_modules_the_page_says_to_run_npm_ci(bare_client):
     script = bare_client.get(VIS)
     assert script.status_code == 404
     assert "vis-network is not installed: run npm ci in the project folder." in script.text
+
+
+def test_the_page_preloads_every_module_main_js_imports(client):
+    imported, todo = set(), ["main.js"]
+    while todo:
+        for name in IMPORT.findall((JS / todo.pop()).read_text(encoding="utf-8")):
+            if name not in imported:
+                imported.add(name)
+                todo.append(name)
+    preloaded = set(re.findall(r'<link rel="modulepreload" href="/static/js/([\w-]+\.js)">', client.get("/").text))
+    assert "filters.js" in imported  # an import of an import
+    assert preloaded == imported
+
+
+def test_the_page_preloads_the_bundled_graph_only_when_it_opens_on_it(client, bare_client):
+    assert GRAPH_PRELOAD.search(client.get("/").text)
+    assert GRAPH_PRELOAD.search(client.get("/?ontology=mixing&focus=x").text)
+    assert 'rel="preload"' not in client.get("/?ontology=0123abcd").text
+    assert 'rel="preload"' not in bare_client.get("/").text  # no graph is drawn without vis-network

@@ -7,7 +7,7 @@ import { clearDetails, renderDetails } from './details.js';
 import { QueryBuilderPanel } from './querybuilder.js';
 import { InferencePanel } from './inference.js';
 import { SimulationPanel } from './simulation.js';
-import { OntologySwitcher } from './switcher.js';
+import { BUNDLED, OntologySwitcher } from './switcher.js';
 import { Tabs } from './tabs.js';
 import { Breadcrumbs, ClassTree } from './tree.js';
 
@@ -195,13 +195,22 @@ new InferencePanel({
 window.addEventListener('error', (e) => showError('Something went wrong on this page.', e.error || e.message));
 window.addEventListener('unhandledrejection', (e) => showError('Something went wrong on this page.', e.reason));
 
-const listed = switcher.refresh('mixing');
+const listed = switcher.refresh(BUNDLED);
+const asked = fromUrl();
 if (typeof vis === 'undefined') {
   graph.setState('error'); // the server's notice in the error box says to run npm ci; keep its words
   if ($('error').hidden) showError('The graph library did not load.', 'Reload the page; if this stays, run npm ci in the project folder.');
+} else if (!asked.ontology || asked.ontology === BUNDLED) {
+  // the bundled ontology is always there: its graph (preloaded by the page) need not wait for the list
+  state.ontology = null; // nothing is shown yet
+  loadGraph(BUNDLED, { push: false }).then(async () => {
+    if (asked.focus && asked.ontology === BUNDLED) {
+      await graphReady();
+      focusClass(asked.focus, { from: 'url', push: false });
+    }
+  });
 } else {
   // a link names the ontology and the focused class: open them
-  const asked = fromUrl();
   listed.then(async () => {
     const known = switcher.ontologies.some((o) => o.id === asked.ontology);
     let id = 'mixing';
