@@ -126,7 +126,10 @@ def test_a_person_explores_with_the_mouse(page):
     # search
     box = page.get_by_test_id("search-input")
     box.press_sequentially(known["label"], delay=20)
-    page.get_by_test_id("search-suggestions").get_by_role("option").first.click()
+    first = page.get_by_test_id("search-suggestions").get_by_role("option").first
+    # the hits for the whole name, not those for a part typed before a slow keystroke
+    expect(first.locator(".hit-label")).to_have_text(known["label"])
+    first.click()
     # the tree opens at the class, the graph shows its neighbourhood, the details its name
     selected = page.locator(f"[data-testid=tree-item][data-iri='{TARGET}']")
     expect(selected).to_have_attribute("aria-selected", "true")
@@ -181,7 +184,8 @@ def test_a_person_explores_with_the_keyboard_alone(page):
     page.locator("body").focus()
     tab_to(page, "[data-testid=search-input]")
     page.keyboard.type(known["label"], delay=20)
-    page.wait_for_selector("[data-testid=search-suggestions] [role=option]")
+    expect(page.get_by_test_id("search-suggestions").get_by_role("option").first.locator(".hit-label")).to_have_text(
+        known["label"])
     page.keyboard.press("ArrowDown")
     page.keyboard.press("Enter")
     check_neighbourhood(page, known)
