@@ -3,7 +3,7 @@
 The project: the lines of the stored N-Triples file found by 64-bit keys of their subject and object,
 computed with numpy, the file mapped rather than read; an expression node's class taken from the
 parts of the graph drawn, or else found by tracing the index's classes a batch at a time until it
-turns up. The baseline: main's way, every triple in a pyoxigraph Store (typed literals rewritten by a
+turns up. The baseline: the project's earlier way, every triple in a pyoxigraph Store (typed literals rewritten by a
 regex to keep their text, parsed in 8 MB chunks and bulk_extend-ed), and an expression node asked
 before its class found by tracing every expression of the file (its code copied below).
 
@@ -45,7 +45,7 @@ SYN = "http://example.org/synthetic#"
 CLASSES = 100_000
 
 # ---------------------------------------------------------------------------------------- the baseline
-# main's Details storage, copied: the whole file in a pyoxigraph Store, typed literals kept as their text.
+# The earlier Details storage, copied: the whole file in a pyoxigraph Store, typed literals kept as their text.
 _KEPT = ox.NamedNode("urn:x-mixing-kb:literal")
 _SEP = "\x1f"
 _TYPED = re.compile(rb'"((?:[^"\\\n]|\\.)*)"\^\^<([^>\n]*)>')
@@ -105,9 +105,9 @@ def _node(term: Any) -> Any:
 
 
 class StoreDetails(entity.Details):
-    """main's Details: the answers of the project's code, the triples from a full pyoxigraph Store."""
+    """The earlier Details: the answers of the project's code, the triples from a full pyoxigraph Store."""
 
-    def __init__(self, path, graph, **_: Any) -> None:  # noqa: D107 - main's fields, without the lines
+    def __init__(self, path, graph, **_: Any) -> None:  # noqa: D107 - the earlier fields, without the lines
         self.graph, self.path = graph, Path(path)
         self.store = ox.Store()
         _load(self.store, self.path)
@@ -122,7 +122,7 @@ class StoreDetails(entity.Details):
 
     @property
     def nbytes(self) -> int:
-        return 0  # main did not count it
+        return 0  # the earlier way did not count it
 
     def out(self, term, predicate=None):
         pred = ox.NamedNode(predicate) if predicate else None
