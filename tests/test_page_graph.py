@@ -19,18 +19,27 @@ MILK = f"{OBO}FOODON_03420113"  # "milk or milk component" in foodon_siren: one 
 CREAM = f"{OBO}FOODON_03420123"  # one of those children, with three children of its own
 SUBCLASS = ox.NamedNode("http://www.w3.org/2000/01/rdf-schema#subClassOf")
 
-# Counts each vis-network's physics runs, whichever code creates the network.
+# Counts each vis-network's physics runs, whichever code creates the network. The wrapper goes in as soon as
+# vis-network's script has run (its UMD sets window.vis, then fills it): on DOMContentLoaded would be too late
+# when the page's module draws a preloaded graph first.
 STABILISATIONS = """
 window.physicsRuns = 0;
-document.addEventListener('DOMContentLoaded', () => {
-  if (!window.vis) return;
-  const Network = window.vis.Network;
-  window.vis.Network = function (...a) {
-    const n = new Network(...a);
-    n.on('stabilizationIterationsDone', () => { window.physicsRuns++; });
-    return n;
+(() => {
+  let vis;
+  const wrap = () => {
+    const Network = vis.Network;
+    vis.Network = function (...a) {
+      const n = new Network(...a);
+      n.on('stabilizationIterationsDone', () => { window.physicsRuns++; });
+      return n;
+    };
   };
-});
+  Object.defineProperty(window, 'vis', {
+    configurable: true,
+    get: () => vis,
+    set: (value) => { vis = value; queueMicrotask(wrap); },
+  });
+})();
 """
 
 
