@@ -798,3 +798,18 @@ def test_the_nesting_check_of_the_one_pass_sees_blank_nodes_linked_by_any_predic
     assert caught.value.fields["reason"] == "nesting"
     lines = [f"_:b{i} <http://x.org/anything> _:b{i + 1} ." for i in range(MAX_NESTING)]
     assert len(load_bytes("\n".join(lines).encode(), filename="x.nt").triples) == MAX_NESTING
+
+
+def test_the_stored_copy_read_back_in_chunks_gives_the_columns_of_the_upload(tmp_path):
+    from mixing_kb.core.ontologies.loading import read_columns_file
+    from mixing_kb.core.ontologies.synthetic import generate
+
+    loaded = load_bytes(generate(300, seed=4, annotations=True), filename="x.owl")
+    (tmp_path / "data.nt").write_bytes(loaded.ntriples)
+    assert [q.triple for q in ox.parse(path=str(tmp_path / "data.nt"), format=ox.RdfFormat.N_TRIPLES)] == \
+        loaded.triples
+    for chunk_bytes in (97, 4096, 1 << 20):  # lines cut at every kind of place
+        columns = read_columns_file(tmp_path / "data.nt", chunk_bytes=chunk_bytes)
+        assert (columns.s, columns.p, columns.o) == (loaded.columns.s, loaded.columns.p, loaded.columns.o)
+        assert columns.terms == loaded.columns.terms and columns.named == loaded.columns.named
+        assert (columns.triples, columns.literal_chars) == (loaded.columns.triples, loaded.columns.literal_chars)

@@ -1065,12 +1065,12 @@ def _ntriples(quads: Iterable) -> bytes:
     return out
 
 
-def read_columns_file(path: str | os.PathLike) -> Columns:
+def read_columns_file(path: str | os.PathLike, *, chunk_bytes: int = 8 << 20) -> Columns:
     """The Columns of an N-Triples file without duplicates (such as a stored copy), read in chunks."""
     reader = _LineReader(keep=False)
     with paused_gc(), open(path, "rb") as f:
         rest = b""
-        while chunk := f.read(_CHUNK):
+        while chunk := f.read(chunk_bytes):
             lines = (rest + chunk).split(b"\n")
             rest = lines.pop()
             reader.feed(lines)
@@ -1079,7 +1079,6 @@ def read_columns_file(path: str | os.PathLike) -> Columns:
     return reader.columns()
 
 
-_CHUNK = 8 << 20
 _LANG_STRING_END = f'"^^<{RDF}langString> .\n'.encode()
 _PREDICATE_TERMS = {f"<{p}>".encode(): i for p, i in _PREDICATE_IDS.items()}
 _REST_TERM, _TYPE_TERM = f"<{RDF}rest>".encode(), f"<{RDF}type>".encode()
