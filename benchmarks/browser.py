@@ -512,6 +512,76 @@ def big_ontology(browser, url: str, path: Path, expansions: int = 6) -> dict:
     return {"graph_s": graph_s, "wall": wall, "tree_s": tree_s, "stats": stats, "drawn": drawn, "expand": times,
             "added": added, "failed": failed, "root": root, "mb": path.stat().st_size / 2**20}
 
+def redraw_cases(subset: Path, terms: int, only: list[str] | None) -> list[tuple[str, Path | None]]:
+    """The bundled graph, the test ontologies and the HPO subset; with only, those whose name contains one of them."""
+    cases: list[tuple[str, Path | None]] = [("mixing (bundled)", None)]
+    cases += [(name, TEST_DIR / name) for name in TEST_ONTOLOGIES] + [(f"HPO {terms} terms", subset)]
+    if only:
+        cases = [c for c in cases if any(o.lower() in c[0].lower() for o in only)]
+    return cases
+
+
+def print_redraws(seen: dict, cap: float) -> None:
+    print(f"\nredraws by real mouse input, ms (p50 p95 max); baseline: vis-network defaults on the same graph, "
+          f"physics stopped once stable or after {cap:.0f} s")
+    print(f"  {'ontology':24}{'nodes':>6}{'edges':>6}{'labels':>7}   {'wheel, page':>22}   {'wheel, baseline':>22}"
+          f"   {'drag, page':>22}   {'drag, baseline':>22}")
+    for name, r in seen.items():
+        pg, bs = r["page"], r["base"]
+        st = pg["stats"]
+        note = ""
+        if bs is None:
+            bs = {"wheel": [], "drag": []}
+        else:
+            note = "" if bs["first_draw"] is not None else f"  (baseline: no first draw within {cap:.0f} s)"
+            note += ("" if bs["first_draw"] is None or bs["stable"] is not None
+                     else f"  (baseline not stable after {cap:.0f} s)")
+        print(f"  {name:24}{st['nodes']:>6}{st['edges']:>6}{st['labelled']:>7}   {fmt_times(pg['wheel'])}   "
+              f"{fmt_times(bs['wheel'])}   {fmt_times(pg['drag'])}   {fmt_times(bs['drag'])}{note}")
+
+
+def split_redraws(seen: dict) -> tuple[list[float], list[float]]:
+    """The page's redraw times on the bundled and test ontologies, and on the HPO graph."""
+    small = [v for name, r in seen.items() if not name.startswith("HPO")
+             for v in r["page"]["wheel"] + r["page"]["drag"]]
+    large = [v for name, r in seen.items() if name.startswith("HPO")
+             for v in r["page"]["wheel"] + r["page"]["drag"]]
+    return small, large
+
+
+def only_redraws(args, subset: Path, cap: float) -> int:
+    """The redraw part alone: wheel steps and drags for the chosen cases, their table and their goals."""
+    from playwright.sync_api import sync_playwright
+
+    from app import create_app
+    from chromium import launch, serve
+
+    app = create_app({"INSTANCE_PATH": tempfile.mkdtemp(prefix="browser-bench-")})
+    seen: dict[str, dict] = {}
+    with serve(app) as url, sync_playwright() as playwright:
+        browser = launch(playwright)
+        for name, path in redraw_cases(subset, args.terms, args.ontology):
+            print(f"redraws: {name} …", flush=True)
+            seen[name] = {"page": page_redraws(browser, url, path)}
+            seen[name]["base"] = None if args.no_baseline \
+                else baseline_redraws(browser, seen[name]["page"]["graph_json"], cap)
+        browser.close()
+    print_redraws(seen, cap)
+    if args.raw:
+        for name, r in seen.items():
+            print(f"  {name}: wheel {' '.join(f'{v:.1f}' for v in r['page']['wheel'])}")
+            print(f"  {' ' * len(name)}  drag  {' '.join(f'{v:.1f}' for v in r['page']['drag'])}")
+    small, large = split_redraws(seen)
+    goals = []
+    if small:
+        goals.append((f"every redraw (wheel step, drag frame) under 50 ms on the bundled and test ontologies "
+                      f"(worst {max(small):.1f} ms)", max(small) < 50))
+    if large:
+        goals.append((f"every redraw under 100 ms on the {args.terms}-term HPO graph (worst {max(large):.1f} ms)",
+                      max(large) < 100))
+    return report(goals)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="no full HPO; cap the baseline at 30 s")
@@ -520,6 +590,13 @@ def main(argv=None) -> int:
     parser.add_argument("--cap", type=float, default=None, help="seconds the default-physics baseline may take (120)")
     parser.add_argument("--runs", type=int, default=3, help="page loads of the mixing graph")
     parser.add_argument("--classes", type=int, default=100_000, help="classes of the generated ontology (100000)")
+    parser.add_argument("--only", choices=["redraws"], default=None,
+                        help="redraws: only the wheel-step and drag-frame redraws (and their goals)")
+    parser.add_argument("--ontology", action="append", default=None, metavar="NAME",
+                        help="with --only redraws: just this case (mixing, a test file such as food_cutting, or hpo);"
+                             " may be given more than once")
+    parser.add_argument("--raw", action="store_true", help="with --only redraws: every redraw's time")
+    parser.add_argument("--no-baseline", action="store_true", help="with --only redraws: skip vis-network defaults")
     args = parser.parse_args(argv)
     cap = args.cap or (30.0 if args.quick else 120.0)
     if not hpo.available():
@@ -536,6 +613,8 @@ def main(argv=None) -> int:
 
     print("converting HPO to RDF/XML (once, cached) …", flush=True)
     subset = hpo.hpo_rdfxml(args.terms)
+    if args.only == "redraws":
+        return only_redraws(args, subset, cap)
     full = None if args.quick else hpo.hpo_rdfxml(None)
 
     app = create_app({"INSTANCE_PATH": tempfile.mkdtemp(prefix="browser-bench-")})
@@ -549,8 +628,7 @@ def main(argv=None) -> int:
         base_mix = baseline(browser, mix["graph_json"], cap)
         print(f"vis-network defaults on the {args.terms}-term HPO graph (cap {cap:.0f} s) …", flush=True)
         base_ten = baseline(browser, ten["graph_json"], cap)
-        cases = [("mixing (bundled)", None)] + [(name, TEST_DIR / name) for name in TEST_ONTOLOGIES] \
-            + [(f"HPO {args.terms} terms", subset)]
+        cases = redraw_cases(subset, args.terms, None)
         seen: dict[str, dict] = {}
         for name, path in cases:
             print(f"redraws: {name} …", flush=True)
@@ -588,18 +666,7 @@ def main(argv=None) -> int:
     if big:
         print(f"  {'page, HPO in full':32}{big['stats']['nodes']:>7}{'':>18}{big['total']:>18.2f} s")
 
-    print(f"\nredraws by real mouse input, ms (p50 p95 max); baseline: vis-network defaults on the same graph, "
-          f"physics stopped once stable or after {cap:.0f} s")
-    print(f"  {'ontology':24}{'nodes':>6}{'edges':>6}{'labels':>7}   {'wheel, page':>22}   {'wheel, baseline':>22}"
-          f"   {'drag, page':>22}   {'drag, baseline':>22}")
-    for name, r in seen.items():
-        pg, bs = r["page"], r["base"]
-        st = pg["stats"]
-        note = "" if bs["first_draw"] is not None else f"  (baseline: no first draw within {cap:.0f} s)"
-        note += ("" if bs["first_draw"] is None or bs["stable"] is not None
-                 else f"  (baseline not stable after {cap:.0f} s)")
-        print(f"  {name:24}{st['nodes']:>6}{st['edges']:>6}{st['labelled']:>7}   {fmt_times(pg['wheel'])}   "
-              f"{fmt_times(bs['wheel'])}   {fmt_times(pg['drag'])}   {fmt_times(bs['drag'])}{note}")
+    print_redraws(seen, cap)
     b = big_onto
     bst = b["stats"]
     print(f"\ngenerated ontology: {bst['classes']} classes, {bst['triples']} triples, {b['mb']:.1f} MB Turtle")
@@ -611,10 +678,7 @@ def main(argv=None) -> int:
         print(f"  expansion, double-click → drawn: {len(b['expand'])} nodes, "
               f"p50 {pct(b['expand'], 0.5):.0f} ms, max {max(b['expand']):.0f} ms "
               f"(added {', '.join(str(a) for a in b['added'])} nodes)")
-    small = [v for name, r in seen.items() if not name.startswith("HPO")
-             for v in r["page"]["wheel"] + r["page"]["drag"]]
-    large = [v for name, r in seen.items() if name.startswith("HPO")
-             for v in r["page"]["wheel"] + r["page"]["drag"]]
+    small, large = split_redraws(seen)
 
     ten_total = max(ten["total"], ten_again["total"])
     goals = [

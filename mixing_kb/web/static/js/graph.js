@@ -95,29 +95,62 @@ export function batchNodes(network) {
   const body = network.body;
   const canvas = network.canvas;
   const drawNodes = renderer._drawNodes;
+  // vis-network rebuilds nodeIndices whenever nodes are added, removed, hidden or restyled: the node objects and
+  // their colours are looked up once per such change, not once per node per redraw
+  let indices = null;
+  let list = [];
+  let colourOf = new Uint16Array(0);
+  let colours = [];
+  let points = [];
+  let cells = new Int32Array(0);
+  let stamp = 0;
+  const rebuild = () => {
+    indices = body.nodeIndices;
+    list = indices.map((id) => body.nodes[id]);
+    colourOf = new Uint16Array(list.length);
+    const index = new Map();
+    colours = [];
+    list.forEach((n, i) => {
+      const colour = n.options.color.background;
+      let k = index.get(colour);
+      if (k === undefined) { k = colours.length; colours.push(colour); index.set(colour, k); }
+      colourOf[i] = k;
+    });
+    points = colours.map(() => []);
+  };
   renderer._drawNodes = function drawNodesBatched(ctx, alwaysShow = false) {
     const scale = body.view.scale;
     if (alwaysShow || scale * NODE_SIZE >= LOD_NODE_PX) return drawNodes.call(this, ctx, alwaysShow);
+    if (indices !== body.nodeIndices) rebuild();
     const m = 20;
-    const tl = canvas.DOMtoCanvas({ x: -m, y: -m });
-    const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
+    const w = canvas.frame.canvas.clientWidth + 2 * m;
+    const h = canvas.frame.canvas.clientHeight + 2 * m;
+    if (cells.length < w * h) cells = new Int32Array(w * h);
+    stamp = stamp >= 0x7fffff ? 1 : stamp + 1;
+    const { x: tx, y: ty } = body.view.translation;
     const r = Math.max(NODE_SIZE, 1.2 / scale); // never under about a pixel, so no node vanishes
-    const byColour = new Map();
+    const mark = stamp * 256;
+    for (const xy of points) xy.length = 0;
     const onTop = [];
-    for (const id of body.nodeIndices) {
-      const n = body.nodes[id];
-      if (n.options.hidden) continue;
+    for (let i = 0; i < list.length; i++) {
+      const n = list[i];
       if (n.hover || n.selected) { onTop.push(n); continue; }
-      if (n.x < tl.x || n.x > br.x || n.y < tl.y || n.y > br.y) continue;
-      const colour = n.options.color.background;
-      let xy = byColour.get(colour);
-      if (!xy) { xy = []; byColour.set(colour, xy); }
-      xy.push(n.x, n.y);
+      const sx = Math.round(n.x * scale + tx) + m;
+      const sy = Math.round(n.y * scale + ty) + m;
+      if (sx < 0 || sx >= w || sy < 0 || sy >= h) continue;
+      // nodes a pixel or two wide on the same pixel of the same colour look like one: it is drawn once
+      const c = colourOf[i];
+      const cell = sy * w + sx;
+      if (cells[cell] === mark + (c & 255)) continue;
+      cells[cell] = mark + (c & 255);
+      points[c].push(n.x, n.y);
     }
-    for (const [colour, xy] of byColour) {
+    for (let c = 0; c < colours.length; c++) {
+      const xy = points[c];
+      if (!xy.length) continue;
       ctx.beginPath();
       for (let i = 0; i < xy.length; i += 2) ctx.rect(xy[i] - r, xy[i + 1] - r, 2 * r, 2 * r);
-      ctx.fillStyle = colour;
+      ctx.fillStyle = colours[c];
       ctx.fill();
     }
     const labels = [];
@@ -146,12 +179,18 @@ export function cullEdges(network, view = {}) {
     const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
     return { l: tl.x, t: tl.y, r: br.x, b: br.y };
   };
+  // edgeIndices, rebuilt by vis-network on every change of the edges or nodes, holds only the shown edges
+  let indices = null;
+  let list = [];
   const visible = () => {
+    if (indices !== body.edgeIndices) {
+      indices = body.edgeIndices;
+      list = indices.map((id) => body.edges[id]).filter((e) => e && e.connected && e.from && e.to);
+    }
     const v = bounds();
     const out = [];
-    for (const id of body.edgeIndices) {
-      const e = body.edges[id];
-      if (!e.connected || !e.from || !e.to || e.options.hidden || e.from.options.hidden || e.to.options.hidden) continue;
+    for (let i = 0; i < list.length; i++) {
+      const e = list[i];
       const x1 = e.from.x; const y1 = e.from.y; const x2 = e.to.x; const y2 = e.to.y;
       if (Math.max(x1, x2) < v.l || Math.min(x1, x2) > v.r || Math.max(y1, y2) < v.t || Math.min(y1, y2) > v.b) continue;
       out.push(e);
