@@ -165,6 +165,8 @@ export function batchNodes(network) {
 
 const LABEL_PX = 7; // edge labels smaller than this on screen are not drawn
 const LABEL_CAP = 150; // more readable labels than this in view: only those of the selected and hovered nodes
+const LABEL_ROW = 16; // canvas units: the grid in which edge labels are kept from covering each other
+const LABEL_CELL = 120;
 
 // vis-network draws every edge and each label rotated along its edge with a stroke around the text; the edges
 // outside the view are skipped here, and the labels drawn flat, unstroked, on one white box each, in one pass.
@@ -210,19 +212,51 @@ export function cullEdges(network, view = {}) {
     ctx.font = '11px system-ui, sans-serif';
     ctx.textAlign = 'center';
     ctx.textBaseline = 'middle';
+    // the labels of the selected, hovered and focused nodes' edges first; a label off screen, or one that would
+    // cover a label already placed, is left out (overlapping labels could not be read, and cost a redraw most)
+    const near = (e) => (e.selected || e.hover || e.from.selected || e.to.selected || e.from.hover || e.to.hover
+      || e.from.id === view.focused || e.to.id === view.focused ? 1 : 0);
+    labelled.sort((a, b) => near(b) - near(a));
+    const v = bounds();
+    const cells = new Map();
+    const drawn = [];
     const boxes = [];
     for (const e of labelled) {
       const text = e.options.label;
       let w = widths.get(text);
       if (w === undefined) { w = ctx.measureText(text).width + 6; widths.set(text, w); }
-      boxes.push((e.from.x + e.to.x) / 2, (e.from.y + e.to.y) / 2, w);
+      const x = (e.from.x + e.to.x) / 2;
+      const y = (e.from.y + e.to.y) / 2;
+      if (x + w / 2 < v.l || x - w / 2 > v.r || y + 7 < v.t || y - 7 > v.b) continue;
+      const row = Math.floor(y / LABEL_ROW);
+      const c0 = Math.floor((x - w / 2) / LABEL_CELL);
+      const c1 = Math.floor((x + w / 2) / LABEL_CELL);
+      let free = true;
+      for (let r = row - 1; r <= row + 1 && free; r++) {
+        for (let c = c0; c <= c1 && free; c++) {
+          const there = cells.get(r * 1e6 + c);
+          if (!there) continue;
+          for (let i = 0; i < there.length; i += 3) {
+            if (Math.abs(there[i] - x) < (there[i + 2] + w) / 2 && Math.abs(there[i + 1] - y) < 14) { free = false; break; }
+          }
+        }
+      }
+      if (!free) continue;
+      for (let c = c0; c <= c1; c++) {
+        const key = row * 1e6 + c;
+        let there = cells.get(key);
+        if (!there) { there = []; cells.set(key, there); }
+        there.push(x, y, w);
+      }
+      boxes.push(x, y, w);
+      drawn.push(text);
     }
     ctx.fillStyle = 'rgba(255,255,255,0.85)';
     ctx.beginPath();
     for (let i = 0; i < boxes.length; i += 3) ctx.rect(boxes[i] - boxes[i + 2] / 2, boxes[i + 1] - 7, boxes[i + 2], 14);
     ctx.fill();
     ctx.fillStyle = '#4b5563';
-    for (let i = 0, j = 0; i < boxes.length; i += 3, j++) ctx.fillText(labelled[j].options.label, boxes[i], boxes[i + 1]);
+    for (let i = 0, j = 0; i < boxes.length; i += 3, j++) ctx.fillText(drawn[j], boxes[i], boxes[i + 1]);
   };
   renderer._drawEdges = function drawEdges(ctx) {
     const edges = visible();
