@@ -117,11 +117,40 @@ export function batchNodes(network) {
       colourOf[i] = k;
     });
     points = colours.map(() => []);
+    boxedAt = new Float64Array(2 * list.length).fill(NaN);
+  };
+  // As vis-network's own _drawNodes, but a node far off screen that has not moved since its bounding box was last
+  // worked out (which vis-network does for every node off screen on every redraw) is passed over.
+  let boxedAt = new Float64Array(0);
+  const FAR = 400; // canvas units beyond the view: no node's box or label reaches further
+  const drawNear = (ctx) => {
+    const tl = canvas.DOMtoCanvas({ x: -20, y: -20 });
+    const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + 20, y: canvas.frame.canvas.clientHeight + 20 });
+    const area = { top: tl.y, left: tl.x, bottom: br.y, right: br.x };
+    const labels = [];
+    const later = [];
+    const draw = (n) => { const d = n.draw(ctx); if (d.drawExternalLabel != null) labels.push(d.drawExternalLabel); };
+    for (let i = 0; i < list.length; i++) {
+      const n = list[i];
+      if (n.hover || n.isSelected()) { later.push(n); continue; }
+      const x = n.x;
+      const y = n.y;
+      if (x < area.left - FAR || x > area.right + FAR || y < area.top - FAR || y > area.bottom + FAR) {
+        if (boxedAt[2 * i] === x && boxedAt[2 * i + 1] === y) continue;
+      } else if (n.isBoundingBoxOverlappingWith(area)) { draw(n); boxedAt[2 * i] = NaN; continue; }
+      n.updateBoundingBox(ctx, n.selected);
+      boxedAt[2 * i] = x;
+      boxedAt[2 * i + 1] = y;
+    }
+    later.sort((a, b) => (a.hover ? 1 : 0) - (b.hover ? 1 : 0)); // the selected, then the hovered on top
+    for (const n of later) draw(n);
+    return { drawExternalLabels: () => { for (const d of labels) d(); } };
   };
   renderer._drawNodes = function drawNodesBatched(ctx, alwaysShow = false) {
     const scale = body.view.scale;
-    if (alwaysShow || scale * NODE_SIZE >= LOD_NODE_PX) return drawNodes.call(this, ctx, alwaysShow);
+    if (alwaysShow) return drawNodes.call(this, ctx, alwaysShow);
     if (indices !== body.nodeIndices) rebuild();
+    if (scale * NODE_SIZE >= LOD_NODE_PX) return drawNear(ctx);
     const m = 20;
     const w = canvas.frame.canvas.clientWidth + 2 * m;
     const h = canvas.frame.canvas.clientHeight + 2 * m;
