@@ -246,6 +246,62 @@ def test_hide_edge_labels_stops_drawing_them(page):
     assert node_labels & set(page.evaluate(count)), "node labels stay"
 
 
+# Each edge label drawn in one redraw of the view, with its box in canvas units; and the box of every labelled edge's
+# midpoint label inside the view, whether drawn or not.
+EDGE_LABELS = """() => new Promise((resolve) => {
+    const g = window.graphView, n = g.network, ctx = n.canvas.frame.canvas.getContext('2d'), drawn = [];
+    const texts = new Set(g.data.edges.map((e) => e.label).filter((l) => l && l !== 'subClassOf' && l !== 'implicit'));
+    const box = (text, x, y) => { ctx.save(); ctx.font = '11px system-ui, sans-serif';
+      const w = ctx.measureText(text).width + 6; ctx.restore(); return { text, x, y, w }; };
+    const fill = ctx.fillText;
+    ctx.fillText = function (t, x, y, ...a) {
+      if (texts.has(String(t)) && this.font.startsWith('11px')) drawn.push(box(String(t), x, y));
+      return fill.call(this, t, x, y, ...a); };
+    n.once('afterDrawing', () => {
+      ctx.fillText = fill;
+      const tl = n.DOMtoCanvas({ x: 0, y: 0 });
+      const br = n.DOMtoCanvas({ x: g.container.clientWidth, y: g.container.clientHeight });
+      const pos = n.getPositions(), all = [];
+      for (const e of g.data.edges) {
+        if (!texts.has(e.label) || !pos[e.from] || !pos[e.to]) continue;
+        const x = (pos[e.from].x + pos[e.to].x) / 2, y = (pos[e.from].y + pos[e.to].y) / 2;
+        if (x >= tl.x && x <= br.x && y >= tl.y && y <= br.y) all.push(box(e.label, x, y));
+      }
+      // a label may reach into the view from a 20-pixel band around it
+      const m = 20 / n.getScale();
+      resolve({ drawn, all, view: { l: tl.x - m, t: tl.y - m, r: br.x + m, b: br.y + m } });
+    });
+    n.redraw(); })"""
+
+
+def overlapping(boxes: list[dict]) -> int:
+    return sum(1 for i, a in enumerate(boxes) for b in boxes[i + 1:]
+               if abs(a["x"] - b["x"]) < (a["w"] + b["w"]) / 2 and abs(a["y"] - b["y"]) < 14)
+
+
+def test_edge_labels_are_drawn_where_they_cover_no_other_and_only_in_view(page):
+    open_page(page)
+    upload(page, "food_cutting.owl")
+    # zoomed in on the 400 × 400 cell with most nodes, where the restriction edges cross
+    page.evaluate("""() => { const n = window.graphView.network, cells = new Map();
+        let best = null;
+        for (const p of Object.values(n.getPositions())) {
+          const key = `${Math.floor(p.x / 400)},${Math.floor(p.y / 400)}`, count = (cells.get(key) || 0) + 1;
+          cells.set(key, count);
+          if (!best || count > best.count) {
+            best = { count, x: Math.floor(p.x / 400) * 400 + 200, y: Math.floor(p.y / 400) * 400 + 200 };
+          }
+        }
+        n.moveTo({ position: { x: best.x, y: best.y }, scale: 1.5, animation: false }); }""")
+    labels = page.evaluate(EDGE_LABELS)
+    assert overlapping(labels["all"]) > 0, "no labels in this view would cover each other: the view tests nothing"
+    assert len(labels["drawn"]) >= 5
+    assert overlapping(labels["drawn"]) == 0
+    v = labels["view"]
+    assert all(v["l"] - b["w"] / 2 <= b["x"] <= v["r"] + b["w"] / 2 and v["t"] - 7 <= b["y"] <= v["b"] + 7
+               for b in labels["drawn"])
+
+
 def test_fit_view_puts_every_node_in_the_viewport(page):
     open_page(page)
     every = set(page.evaluate("window.graphView.data.nodes.map(n => n.id)"))
