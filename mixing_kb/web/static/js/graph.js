@@ -95,29 +95,91 @@ export function batchNodes(network) {
   const body = network.body;
   const canvas = network.canvas;
   const drawNodes = renderer._drawNodes;
+  // vis-network rebuilds nodeIndices whenever nodes are added, removed, hidden or restyled: the node objects and
+  // their colours are looked up once per such change, not once per node per redraw
+  let indices = null;
+  let list = [];
+  let colourOf = new Uint16Array(0);
+  let colours = [];
+  let points = [];
+  let cells = new Int32Array(0);
+  let stamp = 0;
+  const rebuild = () => {
+    indices = body.nodeIndices;
+    list = indices.map((id) => body.nodes[id]);
+    colourOf = new Uint16Array(list.length);
+    const index = new Map();
+    colours = [];
+    list.forEach((n, i) => {
+      const colour = n.options.color.background;
+      let k = index.get(colour);
+      if (k === undefined) { k = colours.length; colours.push(colour); index.set(colour, k); }
+      colourOf[i] = k;
+    });
+    points = colours.map(() => []);
+    boxedAt = new Float64Array(2 * list.length).fill(NaN);
+  };
+  // As vis-network's own _drawNodes, but a node far off screen that has not moved since its bounding box was last
+  // worked out (which vis-network does for every node off screen on every redraw) is passed over.
+  let boxedAt = new Float64Array(0);
+  const FAR = 400; // canvas units beyond the view: no node's box or label reaches further
+  const drawNear = (ctx) => {
+    const tl = canvas.DOMtoCanvas({ x: -20, y: -20 });
+    const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + 20, y: canvas.frame.canvas.clientHeight + 20 });
+    const area = { top: tl.y, left: tl.x, bottom: br.y, right: br.x };
+    const labels = [];
+    const later = [];
+    const draw = (n) => { const d = n.draw(ctx); if (d.drawExternalLabel != null) labels.push(d.drawExternalLabel); };
+    for (let i = 0; i < list.length; i++) {
+      const n = list[i];
+      if (n.hover || n.isSelected()) { later.push(n); continue; }
+      const x = n.x;
+      const y = n.y;
+      if (x < area.left - FAR || x > area.right + FAR || y < area.top - FAR || y > area.bottom + FAR) {
+        if (boxedAt[2 * i] === x && boxedAt[2 * i + 1] === y) continue;
+      } else if (n.isBoundingBoxOverlappingWith(area)) { draw(n); boxedAt[2 * i] = NaN; continue; }
+      n.updateBoundingBox(ctx, n.selected);
+      boxedAt[2 * i] = x;
+      boxedAt[2 * i + 1] = y;
+    }
+    later.sort((a, b) => (a.hover ? 1 : 0) - (b.hover ? 1 : 0)); // the selected, then the hovered on top
+    for (const n of later) draw(n);
+    return { drawExternalLabels: () => { for (const d of labels) d(); } };
+  };
   renderer._drawNodes = function drawNodesBatched(ctx, alwaysShow = false) {
     const scale = body.view.scale;
-    if (alwaysShow || scale * NODE_SIZE >= LOD_NODE_PX) return drawNodes.call(this, ctx, alwaysShow);
+    if (alwaysShow) return drawNodes.call(this, ctx, alwaysShow);
+    if (indices !== body.nodeIndices) rebuild();
+    if (scale * NODE_SIZE >= LOD_NODE_PX) return drawNear(ctx);
     const m = 20;
-    const tl = canvas.DOMtoCanvas({ x: -m, y: -m });
-    const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
+    const w = canvas.frame.canvas.clientWidth + 2 * m;
+    const h = canvas.frame.canvas.clientHeight + 2 * m;
+    if (cells.length < w * h) cells = new Int32Array(w * h);
+    stamp = stamp >= 0x7fffff ? 1 : stamp + 1;
+    const { x: tx, y: ty } = body.view.translation;
     const r = Math.max(NODE_SIZE, 1.2 / scale); // never under about a pixel, so no node vanishes
-    const byColour = new Map();
+    const mark = stamp * 256;
+    for (const xy of points) xy.length = 0;
     const onTop = [];
-    for (const id of body.nodeIndices) {
-      const n = body.nodes[id];
-      if (n.options.hidden) continue;
+    for (let i = 0; i < list.length; i++) {
+      const n = list[i];
       if (n.hover || n.selected) { onTop.push(n); continue; }
-      if (n.x < tl.x || n.x > br.x || n.y < tl.y || n.y > br.y) continue;
-      const colour = n.options.color.background;
-      let xy = byColour.get(colour);
-      if (!xy) { xy = []; byColour.set(colour, xy); }
-      xy.push(n.x, n.y);
+      const sx = Math.round(n.x * scale + tx) + m;
+      const sy = Math.round(n.y * scale + ty) + m;
+      if (sx < 0 || sx >= w || sy < 0 || sy >= h) continue;
+      // nodes a pixel or two wide on the same pixel of the same colour look like one: it is drawn once
+      const c = colourOf[i];
+      const cell = sy * w + sx;
+      if (cells[cell] === mark + (c & 255)) continue;
+      cells[cell] = mark + (c & 255);
+      points[c].push(n.x, n.y);
     }
-    for (const [colour, xy] of byColour) {
+    for (let c = 0; c < colours.length; c++) {
+      const xy = points[c];
+      if (!xy.length) continue;
       ctx.beginPath();
       for (let i = 0; i < xy.length; i += 2) ctx.rect(xy[i] - r, xy[i + 1] - r, 2 * r, 2 * r);
-      ctx.fillStyle = colour;
+      ctx.fillStyle = colours[c];
       ctx.fill();
     }
     const labels = [];
@@ -132,6 +194,8 @@ export function batchNodes(network) {
 
 const LABEL_PX = 7; // edge labels smaller than this on screen are not drawn
 const LABEL_CAP = 150; // more readable labels than this in view: only those of the selected and hovered nodes
+const LABEL_ROW = 16; // canvas units: the grid in which edge labels are kept from covering each other
+const LABEL_CELL = 120;
 
 // vis-network draws every edge and each label rotated along its edge with a stroke around the text; the edges
 // outside the view are skipped here, and the labels drawn flat, unstroked, on one white box each, in one pass.
@@ -146,12 +210,18 @@ export function cullEdges(network, view = {}) {
     const br = canvas.DOMtoCanvas({ x: canvas.frame.canvas.clientWidth + m, y: canvas.frame.canvas.clientHeight + m });
     return { l: tl.x, t: tl.y, r: br.x, b: br.y };
   };
+  // edgeIndices, rebuilt by vis-network on every change of the edges or nodes, holds only the shown edges
+  let indices = null;
+  let list = [];
   const visible = () => {
+    if (indices !== body.edgeIndices) {
+      indices = body.edgeIndices;
+      list = indices.map((id) => body.edges[id]).filter((e) => e && e.connected && e.from && e.to);
+    }
     const v = bounds();
     const out = [];
-    for (const id of body.edgeIndices) {
-      const e = body.edges[id];
-      if (!e.connected || !e.from || !e.to || e.options.hidden || e.from.options.hidden || e.to.options.hidden) continue;
+    for (let i = 0; i < list.length; i++) {
+      const e = list[i];
       const x1 = e.from.x; const y1 = e.from.y; const x2 = e.to.x; const y2 = e.to.y;
       if (Math.max(x1, x2) < v.l || Math.min(x1, x2) > v.r || Math.max(y1, y2) < v.t || Math.min(y1, y2) > v.b) continue;
       out.push(e);
@@ -171,19 +241,51 @@ export function cullEdges(network, view = {}) {
     ctx.font = '11px system-ui, sans-serif';
     ctx.textAlign = 'center';
     ctx.textBaseline = 'middle';
+    // the labels of the selected, hovered and focused nodes' edges first; a label off screen, or one that would
+    // cover a label already placed, is left out (overlapping labels could not be read, and cost a redraw most)
+    const near = (e) => (e.selected || e.hover || e.from.selected || e.to.selected || e.from.hover || e.to.hover
+      || e.from.id === view.focused || e.to.id === view.focused ? 1 : 0);
+    labelled.sort((a, b) => near(b) - near(a));
+    const v = bounds();
+    const cells = new Map();
+    const drawn = [];
     const boxes = [];
     for (const e of labelled) {
       const text = e.options.label;
       let w = widths.get(text);
       if (w === undefined) { w = ctx.measureText(text).width + 6; widths.set(text, w); }
-      boxes.push((e.from.x + e.to.x) / 2, (e.from.y + e.to.y) / 2, w);
+      const x = (e.from.x + e.to.x) / 2;
+      const y = (e.from.y + e.to.y) / 2;
+      if (x + w / 2 < v.l || x - w / 2 > v.r || y + 7 < v.t || y - 7 > v.b) continue;
+      const row = Math.floor(y / LABEL_ROW);
+      const c0 = Math.floor((x - w / 2) / LABEL_CELL);
+      const c1 = Math.floor((x + w / 2) / LABEL_CELL);
+      let free = true;
+      for (let r = row - 1; r <= row + 1 && free; r++) {
+        for (let c = c0; c <= c1 && free; c++) {
+          const there = cells.get(r * 1e6 + c);
+          if (!there) continue;
+          for (let i = 0; i < there.length; i += 3) {
+            if (Math.abs(there[i] - x) < (there[i + 2] + w) / 2 && Math.abs(there[i + 1] - y) < 14) { free = false; break; }
+          }
+        }
+      }
+      if (!free) continue;
+      for (let c = c0; c <= c1; c++) {
+        const key = row * 1e6 + c;
+        let there = cells.get(key);
+        if (!there) { there = []; cells.set(key, there); }
+        there.push(x, y, w);
+      }
+      boxes.push(x, y, w);
+      drawn.push(text);
     }
     ctx.fillStyle = 'rgba(255,255,255,0.85)';
     ctx.beginPath();
     for (let i = 0; i < boxes.length; i += 3) ctx.rect(boxes[i] - boxes[i + 2] / 2, boxes[i + 1] - 7, boxes[i + 2], 14);
     ctx.fill();
     ctx.fillStyle = '#4b5563';
-    for (let i = 0, j = 0; i < boxes.length; i += 3, j++) ctx.fillText(labelled[j].options.label, boxes[i], boxes[i + 1]);
+    for (let i = 0, j = 0; i < boxes.length; i += 3, j++) ctx.fillText(drawn[j], boxes[i], boxes[i + 1]);
   };
   renderer._drawEdges = function drawEdges(ctx) {
     const edges = visible();
