@@ -261,7 +261,7 @@ def test_the_served_page_loads_vis_network_from_the_wheel(server):
     assert status == 200
     text = page.decode()
     assert '<div id="graph"' in text
-    assert '<script src="/vendor/vis-network/standalone/umd/vis-network.min.js"></script>' in text
+    assert '<script defer src="/vendor/vis-network/standalone/umd/vis-network.min.js"></script>' in text
     assert "npm ci" not in text  # the notice shown when the front-end build is missing
 
 
