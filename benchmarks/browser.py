@@ -49,24 +49,32 @@ ZOOMS = ["fit", 0.05, 0.1, 0.25, 0.5, 1.0, 2.0]
 REDRAWS = 5
 
 # Installed before the page's scripts: when the file input changes, when the graph turns ready, and the time
-# spent creating vis DataSets and the Network, wrapped where main.js will look them up.
+# spent creating vis DataSets and the Network, wrapped as soon as vis-network's script has run (its UMD sets
+# window.vis, then fills it), before main.js can draw a preloaded graph.
 PROBE = """
 window.bench = { change: null, ready: [], dataset: 0, network: 0 };
 window.addEventListener('change', (e) => {
   if (e.target && e.target.type === 'file') window.bench.change = performance.now();
 }, true);
+(() => {
+  let vis;
+  const wrap = () => {
+    const { DataSet, Network } = vis;
+    vis.DataSet = function (...a) {
+      const t = performance.now(); const d = new DataSet(...a); window.bench.dataset += performance.now() - t; return d;
+    };
+    vis.Network = function (...a) {
+      const t = performance.now(); const n = new Network(...a); window.bench.network += performance.now() - t; return n;
+    };
+  };
+  Object.defineProperty(window, 'vis', {
+    configurable: true, get: () => vis, set: (value) => { vis = value; queueMicrotask(wrap); },
+  });
+})();
 document.addEventListener('DOMContentLoaded', () => {
   const graph = document.querySelector('[data-testid=graph]');
   new MutationObserver(() => { if (graph.dataset.state === 'ready') window.bench.ready.push(performance.now()); })
     .observe(graph, { attributes: true, attributeFilter: ['data-state'] });
-  if (!window.vis) return;
-  const { DataSet, Network } = window.vis;
-  window.vis.DataSet = function (...a) {
-    const t = performance.now(); const d = new DataSet(...a); window.bench.dataset += performance.now() - t; return d;
-  };
-  window.vis.Network = function (...a) {
-    const t = performance.now(); const n = new Network(...a); window.bench.network += performance.now() - t; return n;
-  };
 });
 """
 
