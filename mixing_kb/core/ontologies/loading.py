@@ -717,14 +717,13 @@ def _check_attributes(data: bytes, fmt: str) -> None:
         pos = m.end()
 
 
-class _Scopes:
-    """An lxml parser target that follows the namespaces in scope and what XML literals copy of them."""
+class _Declarations:
+    """An lxml parser target that follows the namespace declarations in scope; lxml calls it for those alone."""
 
     def __init__(self) -> None:
         self.sizes: list[int] = []  # the size of each declaration in scope, innermost last
         self.in_scope = self.deepest = self.copied = self.depth = 0
         self.literal: int | None = None  # the depth of the open rdf:parseType="Literal" element
-        self.where = 0
 
     def start_ns(self, prefix: str | None, uri: str) -> None:
         size = len(prefix or "") + len(uri) + 10  # ' xmlns:p=""'
@@ -734,6 +733,13 @@ class _Scopes:
 
     def end_ns(self, prefix: str | None) -> None:
         self.in_scope -= self.sizes.pop()
+
+    def close(self) -> None:
+        return None
+
+
+class _Scopes(_Declarations):
+    """The declarations in scope, and what XML literals copy of them: called for every element too."""
 
     def start(self, tag: str, attrib: dict) -> None:
         self.depth += 1
@@ -748,9 +754,6 @@ class _Scopes:
             self.literal = None
         self.depth -= 1
 
-    def close(self) -> None:
-        return None
-
 
 def _check_namespaces(data: bytes, fmt: str) -> None:
     """Refuse more than MAX_XML_NAMESPACES declarations in scope at once, and XML literals that copy
@@ -763,7 +766,9 @@ def _check_namespaces(data: bytes, fmt: str) -> None:
     literals = literal and sum(declared) * data.count(b"<") > MAX_XML_LITERAL_BYTES
     if len(declared) <= MAX_XML_NAMESPACES and not literals:
         return  # the bounds over the whole file hold, so they hold in every scope: no need to follow them
-    scopes = _Scopes()
+    # many declarations, each on an element of its own, are common in converted files: without XML literals
+    # only the declarations need following, and lxml then calls no Python code for the elements
+    scopes = _Scopes() if literal else _Declarations()
     parser = etree.XMLParser(target=scopes, encoding="utf-8", resolve_entities=False, no_network=True,
                              load_dtd=False, huge_tree=False)
     etree.fromstring(data, parser)  # well-formed, as _check_xml_fast found
