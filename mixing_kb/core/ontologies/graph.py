@@ -104,8 +104,20 @@ MAX_LABEL = 60  # characters of a nested restriction's text shown on its node; t
 _OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
 
 
+_blake2b = hashlib.blake2b
+ON_PROPERTY, ON_CLASS, ON_DATA_RANGE = OWL + "onProperty", OWL + "onClass", OWL + "onDataRange"
+DATATYPE_PROPERTY, RDFS_LITERAL = OWL + "DatatypeProperty", RDFS + "Literal"
+# The tables' items as tuples and the restriction predicates' qnames, built once rather than per expression.
+_OPERATOR_ITEMS = tuple(OPERATORS.items())
+_RESTRICTION_ITEMS = tuple(RESTRICTION_KINDS.items())
+_QNAMES = {pred: "owl:" + pred[len(OWL):] for pred in RESTRICTION_KINDS}
+_CARDINALITIES = frozenset(("min", "max", "exactly"))
+_NO_PROPS: dict[str, list] = {}  # the properties of a blank node that has none; never written to
+_NONE = (None,)
+
+
 def _hash(*parts: str) -> str:
-    return hashlib.blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
+    return _blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
 
 
 def _iri(term: str) -> str:
@@ -196,6 +208,8 @@ class _Builder:
         self.eq: list[tuple[str, object]] = []
         self.blank: dict[str, dict[str, list]] = {}
         self._canon: dict[str, str] = {}
+        self._lists: dict[str, list] = {}
+        self._props: dict[str, tuple[str, str, bool]] = {}
         self.labels: dict[str, list[ox.Literal]] = defaultdict(list)
         self.pref: dict[str, list[ox.Literal]] = defaultdict(list)
         self.comments: dict[str, str] = {}
@@ -428,53 +442,71 @@ class _Builder:
 
     # ------------------------------------------------------------------ expressions
 
-    def render(self, term, seen: frozenset = frozenset()) -> str:
+    def render(self, term, seen: set[str] | None = None) -> str:
         """A canonical Manchester-like text of an expression, for ids and titles."""
-        if not isinstance(term, str):
+        if type(term) is not str:
             return str(term)
-        if not term.startswith("_:"):
-            return _local(term)
-        cached = self._canon.get(term)
+        canon = self._canon
+        cached = canon.get(term)
         if cached is not None:
             return cached
-        if term in seen:
+        if not term.startswith("_:"):
+            text = canon[term] = _local(term)  # a name: the same few properties and classes again and again
+            return text
+        # seen holds the blank nodes on the path down to term, added on the way in and taken off on the way out
+        if seen is None:
+            seen = set()
+        elif term in seen:
             return "(cycle)"
-        text = self._render(term, seen | {term})
+        seen.add(term)
+        text = self._render(term, seen)
+        seen.discard(term)
         if "(cycle)" not in text:
-            self._canon[term] = text
+            canon[term] = text
         return text
 
-    def _render(self, term: str, seen: frozenset) -> str:
-        b = self.blank.get(term, {})
-        for pred, op in OPERATORS.items():
+    def _render(self, term: str, seen: set[str]) -> str:
+        b = self.blank.get(term, _NO_PROPS)
+        render = self.render
+        for pred, op in _OPERATOR_ITEMS:
             if pred in b:
                 if op == "NOT":
-                    return f"(not {self.render(b[pred][0], seen)})"
-                members = [self.render(m, seen) for m in self.list_items(b[pred][0])]
+                    return f"(not {render(b[pred][0], seen)})"
+                members = [render(m, seen) for m in self.list_items(b[pred][0])]
                 return "(" + f" {op.lower()} ".join(members) + ")" if op != "ONE OF" else "{" + ", ".join(members) + "}"
-        prop = b.get(OWL + "onProperty")
+        prop = b.get(ON_PROPERTY)
         if prop:
-            for pred, word in RESTRICTION_KINDS.items():
+            for pred, word in _RESTRICTION_ITEMS:
                 if pred in b:
-                    filler = b.get(OWL + "onClass") or b.get(OWL + "onDataRange")
-                    value = self.render(b[pred][0], seen)
-                    if word in ("min", "max", "exactly"):
-                        tail = f" {self.render(filler[0], seen)})" if filler else ")"
-                        return f"({self.render(prop[0], seen)} {word} {value}" + tail
+                    filler = b.get(ON_CLASS) or b.get(ON_DATA_RANGE)
+                    value = render(b[pred][0], seen)
+                    if word in _CARDINALITIES:
+                        tail = f" {render(filler[0], seen)})" if filler else ")"
+                        return f"({render(prop[0], seen)} {word} {value}" + tail
                     if word == "Self":
-                        return f"({self.render(prop[0], seen)} Self)"
-                    return f"({self.render(prop[0], seen)} {word} {value})"
+                        return f"({render(prop[0], seen)} Self)"
+                    return f"({render(prop[0], seen)} {word} {value})"
         return "(anonymous)"
 
     def list_items(self, head) -> list:
-        items, seen = [], set()
+        """The members of an RDF list; the same list (never changed by callers) for the same head."""
+        known = self._lists.get(head) if type(head) is str else None
+        if known is not None:
+            return known
+        start = head
+        items: list = []
+        seen = set()
+        blank = self.blank
         while isinstance(head, str) and head.startswith("_:") and head not in seen:
             seen.add(head)
-            cell = self.blank.get(head, {})
-            if FIRST in cell:
-                items.append(cell[FIRST][0])
+            cell = blank.get(head, _NO_PROPS)
+            first = cell.get(FIRST)
+            if first:
+                items.append(first[0])
             rest = cell.get(REST)
             head = rest[0] if rest else NIL
+        if type(start) is str:
+            self._lists[start] = items
         return items
 
     def attach(self, owner: Node, via: str, expr: str, depth: int = 0) -> None:
@@ -484,14 +516,15 @@ class _Builder:
         b = self.blank.get(expr)
         if not b:
             return
-        for pred, op in OPERATORS.items():
+        for pred, op in _OPERATOR_ITEMS:
             if pred in b:
                 self.operator(owner, via, expr, op, b[pred][0], depth)
                 return
-        if OWL + "onProperty" in b:
+        if ON_PROPERTY in b:
             self.restriction(owner, via, expr, depth)
 
-    def _membership(self, owner: Node, via: str, var: str) -> str:
+    @staticmethod
+    def _membership(owner: Node, via: str, var: str) -> str:
         """The SPARQL linking owner to the blank node var, by how it is reached."""
         if via == "subClassOf":
             return f"{owner.var} rdfs:subClassOf {var} ."
@@ -505,36 +538,40 @@ class _Builder:
 
     def operator(self, owner: Node, via: str, expr: str, op: str, members, depth: int) -> None:
         canon = self.render(expr)
-        nid = "x:" + _hash(owner.id, via, canon)
+        nid = "x:" + _blake2b(f"{owner.id}\x1f{via}\x1f{canon}".encode(), digest_size=8).hexdigest()
+        nodes = self.g.nodes
+        if nid in nodes:
+            return  # the same expression under the same owner twice: one node is enough
         var = "?x_" + nid[2:10]
         label = op if op != "ONE OF" else canon
-        node = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
-        if nid in self.g.nodes:
-            return  # the same expression under the same owner twice: one node is enough
-        self.g.nodes[nid] = node
-        self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
+        node = nodes[nid] = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
+        stats = self.g.stats
+        stats["expressions"] = stats.get("expressions", 0) + 1
         link = self._membership(owner, via, var)
-        pattern = tuple(p for p in (link, f"{var} {OPERATOR_SPARQL[op]} [] .") if p)
-        if via in ("subClassOf", "equivalentClass"):
+        sparql = OPERATOR_SPARQL[op]
+        pattern = (link, f"{var} {sparql} [] .") if link else (f"{var} {sparql} [] .",)
+        if via == "subClassOf" or via == "equivalentClass":
             self.edge(owner, node, via, via, via, pattern)
         else:
             self.edge(owner, node, "", "operand", via, pattern)
         items = [members] if op == "NOT" else self.list_items(members)
+        member_pattern = f"{var} {sparql}/rdf:rest*/rdf:first "
         for item in items:
-            if isinstance(item, str) and item.startswith("_:"):
-                self.attach(node, op, item, depth + 1)
-            elif isinstance(item, str):
-                target = self.class_node(item) if op != "ONE OF" else self.individual_node(item)
-                if op == "NOT":
-                    pat = (f"{var} owl:complementOf {target.var} .",)
+            if type(item) is str:
+                if item.startswith("_:"):
+                    self.attach(node, op, item, depth + 1)
+                elif op == "ONE OF":
+                    self.individual_node(item)
                 else:
-                    pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
-                if op != "ONE OF":
+                    target = nodes.get(item) or self.class_node(item)
+                    if op == "NOT":
+                        pat = (f"{var} owl:complementOf {target.var} .",)
+                    else:
+                        pat = (f"{member_pattern}{target.var} .",)
                     self.edge(node, target, "", "operand", op, pat)
             else:
                 target = self.value_node(nid, op, item)
-                pattern = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
-                self.edge(node, target, "", "operand", op, pattern)
+                self.edge(node, target, "", "operand", op, (f"{member_pattern}{target.var} .",))
 
     def individual_node(self, iri: str) -> Node:
         node = self.g.nodes.get(iri)
@@ -544,116 +581,133 @@ class _Builder:
             self.g.nodes[iri] = node
         return node
 
+    def _property(self, prop: str) -> tuple[str, str, bool]:
+        """A property's label, its onProperty triple's tail and whether it is declared a data property."""
+        known = self._props.get(prop)
+        if known is None:
+            known = self._props[prop] = (
+                self.property_label(prop), f" owl:onProperty <{prop}> .", DATATYPE_PROPERTY in self.types.get(prop, ())
+            )
+        return known
+
     def restriction(self, owner: Node, via: str, expr: str, depth: int) -> None:
         b = self.blank[expr]
-        prop = b[OWL + "onProperty"][0]
-        if not isinstance(prop, str):
+        prop = b[ON_PROPERTY][0]
+        if type(prop) is not str:
             return
         if prop.startswith("_:"):
             return  # an inverse-of property expression: rare; left out rather than half-shown
-        prop_label = self.property_label(prop)
-        # Reached as the filler of another restriction, this restriction is the owner's own node.
-        rvar = owner.var if via == "filler" else "?r_" + _hash(owner.id, via, self.render(expr))[:8]
-        assert rvar is not None  # that node is an expression node, and those always have a var
-        link = self._membership(owner, via, rvar)
-        for pred, word in RESTRICTION_KINDS.items():
-            if pred not in b:
-                continue
-            value = b[pred][0]
-            on = (b.get(OWL + "onClass") or b.get(OWL + "onDataRange") or [None])[0]
-            data = OWL + "DatatypeProperty" in self.types.get(prop, ()) or OWL + "onDataRange" in b
-            parts = [link, f"{rvar} owl:onProperty {_iri(prop)} ."]
-            if word in ("min", "max", "exactly"):
-                label = f"{prop_label} {word} {value.value if isinstance(value, ox.Literal) else value}"
-                parts.append(f"{rvar} {_qname(pred)} {value} ." if isinstance(value, ox.Literal) else "")
-                if on is None:
-                    target = self.named_target(RDFS + "Literal" if data else THING, data=data)
-                elif isinstance(on, str) and on.startswith("_:"):
-                    target = self.wrapped(owner, via, expr, on, depth)
-                    parts.append(f"{rvar} {'owl:onDataRange' if data else 'owl:onClass'} {target.var} .")
-                else:
-                    if isinstance(on, str):
-                        target = self.named_target(on, data=data)
-                    else:
-                        target = self.value_node(owner.id, prop, on)
-                    on_what = "owl:onDataRange" if OWL + "onDataRange" in b else "owl:onClass"
-                    parts.append(f"{rvar} {on_what} {target.var} .")
-            elif word == "Self":
-                label = f"{prop_label} Self"
-                target = owner
-                parts.append(f"{rvar} owl:hasSelf {value} ." if isinstance(value, ox.Literal) else "")
-            elif isinstance(value, str) and value.startswith("_:"):
-                label = f"{prop_label} {word}"
-                target = self.wrapped(owner, via, expr, value, depth)
-                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
-            elif isinstance(value, str):
-                label = f"{prop_label} {word}"
-                if word == "value":
-                    target = self.individual_node(value) if value not in self.g.nodes else self.g.nodes[value]
-                else:
-                    target = self.named_target(value, data=data)
-                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
-            else:
-                label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
-                target = self.value_node(owner.id + rvar, prop, value)
-                parts.append(f"{rvar} {_qname(pred)} {target.var} .")
-            self.g.stats["restrictions"] = self.g.stats.get("restrictions", 0) + 1
-            self.edge(owner, target, label, "restriction", via, tuple(p for p in parts if p))
+        pred = next((p for p in RESTRICTION_KINDS if p in b), None)  # the first kind, in the table's order
+        if pred is None:
             return
+        word = RESTRICTION_KINDS[pred]
+        prop_label, on_property, data = self._property(prop)
+        # Reached as the filler of another restriction, this restriction is the owner's own node.
+        if via == "filler":
+            rvar = owner.var
+            assert rvar is not None  # that node is an expression node, and those always have a var
+            link = ""
+        else:
+            key = f"{owner.id}\x1f{via}\x1f{self.render(expr)}"
+            rvar = "?r_" + _blake2b(key.encode(), digest_size=8).hexdigest()[:8]
+            link = self._membership(owner, via, rvar)
+        value = b[pred][0]
+        data = data or ON_DATA_RANGE in b
+        parts = [link, rvar + on_property]
+        qname = _QNAMES[pred]
+        if word in _CARDINALITIES:
+            literal = isinstance(value, ox.Literal)
+            label = f"{prop_label} {word} {value.value if literal else value}"
+            parts.append(f"{rvar} {qname} {value} ." if literal else "")
+            on = (b.get(ON_CLASS) or b.get(ON_DATA_RANGE) or _NONE)[0]
+            if on is None:
+                target = self.named_target(RDFS_LITERAL if data else THING, data=data)
+            elif isinstance(on, str) and on.startswith("_:"):
+                target = self.wrapped(owner, via, expr, on, depth)
+                parts.append(f"{rvar} {'owl:onDataRange' if data else 'owl:onClass'} {target.var} .")
+            else:
+                if isinstance(on, str):
+                    target = self.named_target(on, data=data)
+                else:
+                    target = self.value_node(owner.id, prop, on)
+                on_what = "owl:onDataRange" if ON_DATA_RANGE in b else "owl:onClass"
+                parts.append(f"{rvar} {on_what} {target.var} .")
+        elif word == "Self":
+            label = f"{prop_label} Self"
+            target = owner
+            parts.append(f"{rvar} owl:hasSelf {value} ." if isinstance(value, ox.Literal) else "")
+        elif type(value) is str:
+            label = f"{prop_label} {word}"
+            if value.startswith("_:"):
+                target = self.wrapped(owner, via, expr, value, depth)
+            elif word == "value":
+                target = self.g.nodes.get(value) or self.individual_node(value)
+            else:
+                target = self.named_target(value, data=data)
+            parts.append(f"{rvar} {qname} {target.var} .")
+        else:
+            label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
+            target = self.value_node(owner.id + rvar, prop, value)
+            parts.append(f"{rvar} {qname} {target.var} .")
+        stats = self.g.stats
+        stats["restrictions"] = stats.get("restrictions", 0) + 1
+        self.edge(owner, target, label, "restriction", via, tuple(p for p in parts if p))
 
     def wrapped(self, owner: Node, via: str, expr: str, filler: str, depth: int) -> Node:
         """The node standing for a complex filler: its operator node, or an AND of one restriction."""
-        fb = self.blank.get(filler, {})
-        for pred, op in OPERATORS.items():
-            if pred in fb:
-                canon = self.render(filler)
-                nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
-                var = "?x_" + nid[2:10]
-                if nid not in self.g.nodes:
-                    label = op if op != "ONE OF" else canon
-                    self.g.nodes[nid] = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
-                    self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
-                    node = self.g.nodes[nid]
-                    items = [fb[pred][0]] if op == "NOT" else self.list_items(fb[pred][0])
-                    self.edges_for_members(node, op, items, depth)
-                return self.g.nodes[nid]
+        fb = self.blank.get(filler, _NO_PROPS)
         canon = self.render(filler)
-        nid = "x:" + _hash(owner.id, via, self.render(expr), "filler", canon)
+        nid = "x:" + _blake2b(f"{owner.id}\x1f{via}\x1f{self.render(expr)}\x1ffiller\x1f{canon}".encode(),
+                              digest_size=8).hexdigest()
+        nodes = self.g.nodes
+        node = nodes.get(nid)
+        if node is not None:
+            return node
         var = "?x_" + nid[2:10]
-        if nid not in self.g.nodes:
-            # A restriction whose filler is itself a restriction: a node named as that restriction.
-            text = canon[1:-1] if canon.startswith("(") and canon.endswith(")") else canon
-            label = text if len(text) <= MAX_LABEL else text[:MAX_LABEL - 1] + "…"
-            self.g.nodes[nid] = Node(nid, label, "expression", "expression", None, text, var)
-            self.g.stats["expressions"] = self.g.stats.get("expressions", 0) + 1
-            self.restriction(self.g.nodes[nid], "filler", filler, depth + 1)
-        return self.g.nodes[nid]
+        stats = self.g.stats
+        for pred, op in _OPERATOR_ITEMS:
+            if pred in fb:
+                label = op if op != "ONE OF" else canon
+                node = nodes[nid] = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
+                stats["expressions"] = stats.get("expressions", 0) + 1
+                items = [fb[pred][0]] if op == "NOT" else self.list_items(fb[pred][0])
+                self.edges_for_members(node, op, items, depth)
+                return node
+        # A restriction whose filler is itself a restriction: a node named as that restriction.
+        text = canon[1:-1] if canon.startswith("(") and canon.endswith(")") else canon
+        label = text if len(text) <= MAX_LABEL else text[:MAX_LABEL - 1] + "…"
+        node = nodes[nid] = Node(nid, label, "expression", "expression", None, text, var)
+        stats["expressions"] = stats.get("expressions", 0) + 1
+        self.restriction(node, "filler", filler, depth + 1)
+        return node
 
     def edges_for_members(self, node: Node, op: str, items, depth: int) -> None:
         var = node.var
+        nodes = self.g.nodes
         for item in items:
-            if isinstance(item, str) and item.startswith("_:"):
-                self.attach(node, op, item, depth + 1)
-            elif isinstance(item, str):
-                if op == "ONE OF":
-                    continue
-                target = self.class_node(item)
-                if op == "NOT":
-                    pat = (f"{var} owl:complementOf {target.var} .",)
-                else:
-                    pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
-                self.edge(node, target, "", "operand", op, pat)
+            if type(item) is str:
+                if item.startswith("_:"):
+                    self.attach(node, op, item, depth + 1)
+                elif op != "ONE OF":
+                    target = nodes.get(item) or self.class_node(item)
+                    if op == "NOT":
+                        pat = (f"{var} owl:complementOf {target.var} .",)
+                    else:
+                        pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
+                    self.edge(node, target, "", "operand", op, pat)
 
     def edge(
         self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]
     ) -> None:
-        eid = "e:" + _hash(source.id, label, target.id, kind, *pattern)
-        if eid in self.edge_ids:
+        sid, tid = source.id, target.id
+        eid = "e:" + _blake2b("\x1f".join((sid, label, tid, kind, *pattern)).encode(), digest_size=8).hexdigest()
+        edge_ids = self.edge_ids
+        if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
-        self.edge_ids.add(eid)
-        index = len(self.g.edges)
-        self.g.edges.append(Edge(eid, source.id, target.id, label, kind, via, pattern))
-        self.g.out_edges[source.id].append(index)
+        edge_ids.add(eid)
+        edges = self.g.edges
+        self.g.out_edges[sid].append(len(edges))
+        edges.append(Edge(eid, sid, tid, label, kind, via, pattern))
 
     # ------------------------------------------------------------------ the whole graph
 
@@ -833,10 +887,6 @@ class _Builder:
         g.extra = {"individuals": (inds, ind_edges), "properties": (props, prop_edges)}
         g.stats["individuals"] = len(inds)
         g.stats["properties"] = len(props)
-
-
-def _qname(pred: str) -> str:
-    return "owl:" + pred[len(OWL):] if pred.startswith(OWL) else _iri(pred)
 
 
 def build_graph(triples: Iterable[ox.Triple], *, groups: str | None = None) -> OntologyGraph:
