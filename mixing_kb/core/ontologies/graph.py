@@ -583,11 +583,9 @@ class _Builder:
 
     def _property(self, prop: str) -> tuple[str, str, bool]:
         """A property's label, its onProperty triple's tail and whether it is declared a data property."""
-        known = self._props.get(prop)
-        if known is None:
-            known = self._props[prop] = (
-                self.property_label(prop), f" owl:onProperty <{prop}> .", DATATYPE_PROPERTY in self.types.get(prop, ())
-            )
+        known = self._props[prop] = (
+            self.property_label(prop), f" owl:onProperty <{prop}> .", DATATYPE_PROPERTY in self.types.get(prop, ())
+        )
         return known
 
     def restriction(self, owner: Node, via: str, expr: str, depth: int) -> None:
@@ -597,20 +595,22 @@ class _Builder:
             return
         if prop.startswith("_:"):
             return  # an inverse-of property expression: rare; left out rather than half-shown
-        pred = next((p for p in RESTRICTION_KINDS if p in b), None)  # the first kind, in the table's order
-        if pred is None:
+        for pred in RESTRICTION_KINDS:  # the first kind, in the table's order
+            if pred in b:
+                break
+        else:
             return
         word = RESTRICTION_KINDS[pred]
-        prop_label, on_property, data = self._property(prop)
+        prop_label, on_property, data = self._props.get(prop) or self._property(prop)
         # Reached as the filler of another restriction, this restriction is the owner's own node.
         if via == "filler":
             rvar = owner.var
             assert rvar is not None  # that node is an expression node, and those always have a var
             link = ""
         else:
-            key = f"{owner.id}\x1f{via}\x1f{self.render(expr)}"
+            key = f"{owner.id}\x1f{via}\x1f{self._canon.get(expr) or self.render(expr)}"
             rvar = "?r_" + _blake2b(key.encode(), digest_size=8).hexdigest()[:8]
-            link = self._membership(owner, via, rvar)
+            link = f"{owner.var} rdfs:subClassOf {rvar} ." if via == "subClassOf" else self._membership(owner, via, rvar)
         value = b[pred][0]
         data = data or ON_DATA_RANGE in b
         parts = [link, rvar + on_property]
@@ -643,7 +643,7 @@ class _Builder:
             elif word == "value":
                 target = self.g.nodes.get(value) or self.individual_node(value)
             else:
-                target = self.named_target(value, data=data)
+                target = self.g.nodes.get(value) or self.named_target(value, data=data)
             parts.append(f"{rvar} {qname} {target.var} .")
         else:
             label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
