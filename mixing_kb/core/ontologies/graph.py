@@ -104,7 +104,6 @@ MAX_LABEL = 60  # characters of a nested restriction's text shown on its node; t
 _OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
 
 
-_blake2b = hashlib.blake2b
 ON_PROPERTY, ON_CLASS, ON_DATA_RANGE = OWL + "onProperty", OWL + "onClass", OWL + "onDataRange"
 DATATYPE_PROPERTY, RDFS_LITERAL = OWL + "DatatypeProperty", RDFS + "Literal"
 # The tables' items as tuples and the restriction predicates' qnames, built once rather than per expression.
@@ -116,8 +115,19 @@ _NO_PROPS: dict[str, list] = {}  # the properties of a blank node that has none;
 _NONE = (None,)
 
 
+# Copying a ready hasher is faster than making one: blake2b's constructor parses its parameters each time.
+_new_hasher = hashlib.blake2b(digest_size=8).copy
+
+
+def _digest(text: str) -> str:
+    """The 8-byte blake2b of text, in hex."""
+    hasher = _new_hasher()
+    hasher.update(text.encode())
+    return hasher.hexdigest()
+
+
 def _hash(*parts: str) -> str:
-    return _blake2b("\x1f".join(parts).encode(), digest_size=8).hexdigest()
+    return _digest("\x1f".join(parts))
 
 
 def _iri(term: str) -> str:
@@ -538,7 +548,7 @@ class _Builder:
 
     def operator(self, owner: Node, via: str, expr: str, op: str, members, depth: int) -> None:
         canon = self.render(expr)
-        nid = "x:" + _blake2b(f"{owner.id}\x1f{via}\x1f{canon}".encode(), digest_size=8).hexdigest()
+        nid = "x:" + _digest(f"{owner.id}\x1f{via}\x1f{canon}")
         nodes = self.g.nodes
         if nid in nodes:
             return  # the same expression under the same owner twice: one node is enough
@@ -608,9 +618,11 @@ class _Builder:
             assert rvar is not None  # that node is an expression node, and those always have a var
             link = ""
         else:
-            key = f"{owner.id}\x1f{via}\x1f{self._canon.get(expr) or self.render(expr)}"
-            rvar = "?r_" + _blake2b(key.encode(), digest_size=8).hexdigest()[:8]
-            link = f"{owner.var} rdfs:subClassOf {rvar} ." if via == "subClassOf" else self._membership(owner, via, rvar)
+            rvar = "?r_" + _digest(f"{owner.id}\x1f{via}\x1f{self._canon.get(expr) or self.render(expr)}")[:8]
+            if via == "subClassOf":
+                link = f"{owner.var} rdfs:subClassOf {rvar} ."
+            else:
+                link = self._membership(owner, via, rvar)
         value = b[pred][0]
         data = data or ON_DATA_RANGE in b
         parts = [link, rvar + on_property]
@@ -657,8 +669,7 @@ class _Builder:
         """The node standing for a complex filler: its operator node, or an AND of one restriction."""
         fb = self.blank.get(filler, _NO_PROPS)
         canon = self.render(filler)
-        nid = "x:" + _blake2b(f"{owner.id}\x1f{via}\x1f{self.render(expr)}\x1ffiller\x1f{canon}".encode(),
-                              digest_size=8).hexdigest()
+        nid = "x:" + _digest(f"{owner.id}\x1f{via}\x1f{self.render(expr)}\x1ffiller\x1f{canon}")
         nodes = self.g.nodes
         node = nodes.get(nid)
         if node is not None:
@@ -700,7 +711,7 @@ class _Builder:
         self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]
     ) -> None:
         sid, tid = source.id, target.id
-        eid = "e:" + _blake2b("\x1f".join((sid, label, tid, kind, *pattern)).encode(), digest_size=8).hexdigest()
+        eid = "e:" + _digest("\x1f".join((sid, label, tid, kind, *pattern)))
         edge_ids = self.edge_ids
         if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
