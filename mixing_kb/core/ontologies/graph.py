@@ -726,26 +726,31 @@ class _Builder:
         g = self.g
         declared = [s for s, ts in self.types.items() if ts & CLASS_TYPES and s not in (THING, NOTHING)]
         g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, f"owl:Thing\n{THING}", _iri(THING))
+        nodes, class_node, attach, edge = g.nodes, self.class_node, self.attach, self.edge
         for iri in sorted(declared):
-            self.class_node(iri)
+            class_node(iri)
         for s, o in (*self.sub, *self.eq):
             if isinstance(o, str) and not o.startswith("_:"):
-                self.class_node(s)
-                self.class_node(o)
+                nodes.get(s) or class_node(s)
+                nodes.get(o) or class_node(o)
+        parents, children = g.parents, g.children
         for pairs, relation, sparql in ((self.sub, "subClassOf", "rdfs:subClassOf"),
                                         (self.eq, "equivalentClass", "owl:equivalentClass")):
+            subclass = relation == "subClassOf"
             for s, o in pairs:
-                if relation == "subClassOf" and s in (THING, NOTHING):
+                if subclass and (s == THING or s == NOTHING):
                     continue
-                owner = self.class_node(s)
-                if isinstance(o, str) and o.startswith("_:"):
-                    self.attach(owner, relation, o)
-                elif isinstance(o, str) and o != s:
-                    target = self.class_node(o)
-                    self.edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
-                    if relation == "subClassOf":
-                        g.parents[s].append(o)
-                        g.children[o].append(s)
+                owner = nodes.get(s) or class_node(s)
+                if type(o) is not str:
+                    continue
+                if o.startswith("_:"):
+                    attach(owner, relation, o)
+                elif o != s:
+                    target = nodes.get(o) or class_node(o)
+                    edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
+                    if subclass:
+                        parents[s].append(o)
+                        children[o].append(s)
         for node in list(g.nodes.values()):
             if node.kind == "class" and node.id not in g.parents:
                 self.edge(node, g.nodes[THING], "subClassOf", "implicit", None, (
