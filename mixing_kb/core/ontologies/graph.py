@@ -477,25 +477,29 @@ class _Builder:
 
     def _render(self, term: str, seen: set[str]) -> str:
         b = self.blank.get(term, _NO_PROPS)
-        render = self.render
+        # the cached texts read without a call: most parts are names or expressions rendered before
+        known, render = self._canon.get, self.render
         for pred, op in _OPERATOR_ITEMS:
             if pred in b:
                 if op == "NOT":
-                    return f"(not {render(b[pred][0], seen)})"
-                members = [render(m, seen) for m in self.list_items(b[pred][0])]
+                    m = b[pred][0]
+                    return f"(not {known(m) or render(m, seen)})"
+                members = [known(m) or render(m, seen) for m in self.list_items(b[pred][0])]
                 return "(" + f" {op.lower()} ".join(members) + ")" if op != "ONE OF" else "{" + ", ".join(members) + "}"
         prop = b.get(ON_PROPERTY)
         if prop:
             for pred, word in _RESTRICTION_ITEMS:
                 if pred in b:
-                    filler = b.get(ON_CLASS) or b.get(ON_DATA_RANGE)
-                    value = render(b[pred][0], seen)
+                    value = b[pred][0]
+                    value = known(value) or render(value, seen)
+                    prop_text = known(prop[0]) or render(prop[0], seen)
                     if word in _CARDINALITIES:
-                        tail = f" {render(filler[0], seen)})" if filler else ")"
-                        return f"({render(prop[0], seen)} {word} {value}" + tail
+                        filler = b.get(ON_CLASS) or b.get(ON_DATA_RANGE)
+                        tail = f" {known(filler[0]) or render(filler[0], seen)})" if filler else ")"
+                        return f"({prop_text} {word} {value}" + tail
                     if word == "Self":
-                        return f"({render(prop[0], seen)} Self)"
-                    return f"({render(prop[0], seen)} {word} {value})"
+                        return f"({prop_text} Self)"
+                    return f"({prop_text} {word} {value})"
         return "(anonymous)"
 
     def list_items(self, head) -> list:
