@@ -667,7 +667,7 @@ class _Builder:
             parts.append(f"{rvar} {qname} {target.var} .")
         stats = self.g.stats
         stats["restrictions"] = stats.get("restrictions", 0) + 1
-        self.edge(owner, target, label, "restriction", via, tuple(p for p in parts if p))
+        self.edge(owner, target, label, "restriction", via, tuple(filter(None, parts)))
 
     def wrapped(self, owner: Node, via: str, expr: str, filler: str, depth: int) -> Node:
         """The node standing for a complex filler: its operator node, or an AND of one restriction."""
@@ -715,7 +715,9 @@ class _Builder:
         self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]
     ) -> None:
         sid, tid = source.id, target.id
-        eid = "e:" + _digest("\x1f".join((sid, label, tid, kind, *pattern)))
+        hasher = _new_hasher()  # _digest, inlined: this runs once per edge
+        hasher.update("\x1f".join((sid, label, tid, kind, *pattern)).encode())
+        eid = "e:" + hasher.hexdigest()
         edge_ids = self.edge_ids
         if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
