@@ -361,6 +361,11 @@ class _Builder:
 
     def label(self, iri: str) -> str:
         for pool in (self.labels.get(iri), self.pref.get(iri)):
+            if pool and len(pool) == 1:  # the usual case; any one non-blank label wins whatever its language
+                value = pool[0].value
+                if value.strip():
+                    return value
+                continue
             pool = [lit for lit in pool if lit.value.strip()] if pool else None
             if pool:
                 for lit in pool:
