@@ -812,6 +812,8 @@ class _Builder:
             first[iri] = min(candidates) if candidates else None
         memo: dict[str, str] = {}
         for start in first:
+            if start in memo:
+                continue  # on the chain of a class before it: done
             path: list[str] = []
             on_path: set[str] = set()
             cur = start
