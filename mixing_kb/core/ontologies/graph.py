@@ -317,18 +317,26 @@ class _Builder:
         def rows(mask):
             return zip(s_col[mask].tolist(), o_col[mask].tolist(), strict=True)
 
+        # The keys and names as object arrays, so that numpy, not the loops, picks each row's strings.
+        key_array = np.fromiter(keys, dtype=object, count=len(keys))
+        name_array = np.fromiter(names, dtype=object, count=len(names))
+
+        def key_rows(mask):
+            return zip(key_array[s_col[mask]].tolist(), key_array[o_col[mask]].tolist(), strict=True)
+
         expression = np.isin(p_col, [ids[p] for p in EXPRESSION_PREDICATES]) & ~named_s
         blanks = self.blank
-        for s_id, p, o_id in zip(s_col[expression].tolist(), p_col[expression].tolist(), o_col[expression].tolist(),
-                                 strict=True):
-            props = blanks.get(keys[s_id])
+        for s, p, o in zip(key_array[s_col[expression]].tolist(), name_array[p_col[expression]].tolist(),
+                           key_array[o_col[expression]].tolist(), strict=True):
+            props = blanks.get(s)
             if props is None:
-                props = blanks[keys[s_id]] = {}
-            values = props.get(names[p])
+                blanks[s] = {p: [o]}
+                continue
+            values = props.get(p)
             if values is None:
-                props[names[p]] = [keys[o_id]]
+                props[p] = [o]
             else:
-                values.append(keys[o_id])
+                values.append(o)
         types = self.types
         for s_id, o_id in rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
             o = terms[o_id]
@@ -340,8 +348,8 @@ class _Builder:
                     known.add(o)
                 if o == _ONTOLOGY:
                     self.ontology_iris.append(terms[s_id])
-        self.sub = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[SUBCLASS]) & named_s)]
-        self.eq = [(terms[s_id], keys[o_id]) for s_id, o_id in rows((p_col == ids[EQUIVALENT]) & named_s)]
+        self.sub = list(key_rows((p_col == ids[SUBCLASS]) & named_s))
+        self.eq = list(key_rows((p_col == ids[EQUIVALENT]) & named_s))
         literal = np.fromiter((type(v) is not str and v is not None for v in terms), dtype=bool, count=len(terms))
         literal_o = literal[o_col] & named_s
         for pred, pool in ((LABEL, self.labels), (PREF_LABEL, self.pref)):
