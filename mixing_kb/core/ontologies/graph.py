@@ -338,23 +338,22 @@ class _Builder:
             else:
                 values.append(o)
         types = self.types
-        for s_id, o_id in rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
-            o = terms[o_id]
+        for s, o in key_rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
             if type(o) is str:
-                known = types.get(terms[s_id])
+                known = types.get(s)
                 if known is None:
-                    types[terms[s_id]] = {o}
+                    types[s] = {o}
                 else:
                     known.add(o)
                 if o == _ONTOLOGY:
-                    self.ontology_iris.append(terms[s_id])
+                    self.ontology_iris.append(s)
         self.sub = list(key_rows((p_col == ids[SUBCLASS]) & named_s))
         self.eq = list(key_rows((p_col == ids[EQUIVALENT]) & named_s))
         literal = np.fromiter((type(v) is not str and v is not None for v in terms), dtype=bool, count=len(terms))
         literal_o = literal[o_col] & named_s
         for pred, pool in ((LABEL, self.labels), (PREF_LABEL, self.pref)):
-            for s_id, o_id in rows((p_col == ids[pred]) & literal_o):
-                pool[terms[s_id]].append(terms[o_id])
+            for s, o in key_rows((p_col == ids[pred]) & literal_o):
+                pool[s].append(o)
         # as the one loop over the triples had it: the last rdfs:comment, else the first definition
         comments = self.comments
         for s_id, o_id in rows((p_col == ids[IAO_DEFINITION]) & literal_o):
