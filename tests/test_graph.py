@@ -424,3 +424,17 @@ def test_the_graph_from_the_index_made_while_reading_is_the_graph_from_the_tripl
         n.id: n.to_vis() for n in from_triples.nodes.values()}
     assert sorted(e.id for e in from_index.edges) == sorted(e.id for e in from_triples.edges)
     assert from_index.groups == from_triples.groups and from_index.stats == from_triples.stats
+
+
+def test_a_restriction_on_a_bare_anonymous_class_gets_its_edge_and_an_empty_expression_node():
+    from mixing_kb.core.ontologies.loading import load_bytes
+
+    turtle = b"""@prefix owl: <http://www.w3.org/2002/07/owl#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
+    <http://x.org/A> a owl:Class ; rdfs:subClassOf [ a owl:Restriction ; owl:onProperty <http://x.org/p> ;
+                                                    owl:someValuesFrom [ a owl:Class ] ] .
+    <http://x.org/p> a owl:ObjectProperty ."""
+    g = build_graph(load_bytes(turtle, filename="bare.ttl").triples)
+    [edge] = [e for e in g.edges if e.kind == "restriction"]
+    assert edge.source == "http://x.org/A" and edge.label == "p some"
+    assert g.nodes[edge.target].kind == "expression" and g.nodes[edge.target].label == "anonymous"
+    assert not [e for e in g.edges if e.source == edge.target]  # nothing is said of that class

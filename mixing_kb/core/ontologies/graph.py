@@ -615,8 +615,11 @@ class _Builder:
         return known
 
     def restriction(self, owner: Node, via: str, expr: str, depth: int) -> None:
-        b = self.blank[expr]
-        prop = b[ON_PROPERTY][0]
+        b = self.blank.get(expr, {})
+        props = b.get(ON_PROPERTY)
+        if not props:
+            return  # a filler that is a bare anonymous class ([ a owl:Class ]): its node, and nothing under it
+        prop = props[0]
         if type(prop) is not str:
             return
         if prop.startswith("_:"):
