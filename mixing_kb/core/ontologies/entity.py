@@ -306,25 +306,23 @@ def _near(index: TripleIndex, node: int) -> set[int]:
         elif p in (SUBCLASS, EQUIVALENT):
             found.add(o)
     seen: set[int] = set()
-    while up:
-        b = up.pop()
-        if b not in seen:
-            seen.add(b)
-            for s, _ in index.into(b):
-                if is_blank[s]:
-                    up.append(s)
-                else:
-                    found.add(s)
-    while down:
-        b = down.pop()
-        if b not in seen:
-            seen.add(b)
-            for _, o in index.out(b):
-                if is_blank[o]:
-                    down.append(o)
-                elif isinstance(index.terms[o], str):
-                    found.add(o)
+    _reach(up, lambda b: (s for s, _ in index.into(b)), lambda s: True, is_blank, found, seen)
+    _reach(down, lambda b: (o for _, o in index.out(b)), lambda o: isinstance(index.terms[o], str), is_blank,
+           found, seen)
     return {c for c in found if index.is_class(c)}
+
+
+def _reach(todo: list[int], step, named, is_blank, found: set[int], seen: set[int]) -> None:
+    """Walk from the blank nodes todo through step's blank nodes, adding the others that named admits to found."""
+    while todo:
+        b = todo.pop()
+        if b not in seen:
+            seen.add(b)
+            for n in step(b):
+                if is_blank[n]:
+                    todo.append(n)
+                elif named(n):
+                    found.add(n)
 
 
 class _Finder(_Tracer):

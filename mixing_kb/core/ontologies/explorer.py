@@ -64,8 +64,8 @@ class Explored:
     # expression and value node ids of the parts drawn -> the class each hangs from, for their details
     _owners: dict[str, str] = field(default_factory=dict, repr=False)
     grown: Callable[[], None] | None = field(default=None, repr=False)  # called when it holds more than before
-    _weighed: int = field(default=0, repr=False)
-    _index_bytes: int | None = field(default=None, repr=False)  # what nbytes was when the cache last weighed it
+    _weighed: int = field(default=0, repr=False)  # what nbytes was when the cache last weighed it
+    _index_bytes: int | None = field(default=None, repr=False)  # the index's, counted once: it never changes
 
     @property
     def partial(self) -> bool:
@@ -160,7 +160,7 @@ class Explored:
     @property
     def nbytes(self) -> int:
         """An estimate of the memory this holds, from the measured constants above."""
-        if self._index_bytes is None:  # the index never changes: counted once
+        if self._index_bytes is None:
             self._index_bytes = self.hood.index.nbytes if self.hood is not None else 0
         size = self._index_bytes
         if self._hierarchy is not None:
