@@ -1,11 +1,16 @@
-"""Packaging hook: the wheel carries the page's front-end build, copied from node_modules (npm ci)."""
+"""Packaging hook: the wheel carries the page's front-end build, copied from node_modules (npm ci), and the
+compact graph's builder compiled with mypyc where a C compiler is at hand (else it runs as plain Python)."""
 
+import os
 import shutil
+import sys
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 from setuptools.command.sdist import sdist
+from setuptools.errors import CCompilerError, ExecError, PlatformError
 
 ROOT = Path(__file__).resolve().parent
 # npm package -> the files of it the page loads, and its licences
@@ -51,4 +56,47 @@ class SdistWithVendor(sdist):
             _copy(source, Path(base_dir) / "node_modules" / name)
 
 
-setup(cmdclass={"build_py": BuildWithVendor, "sdist": SdistWithVendor})
+# Compiled to C by mypyc: the same source, about a fifth quicker at building an upload's graph. The .py stays the
+# source of truth; MIXING_KB_PURE_PYTHON=1 builds nothing.
+COMPILED = ["mixing_kb/core/ontologies/graph.py", "mixing_kb/core/ontologies/layout.py"]  # mixing_kb/core/compiled.py
+# what they import is not compiled and need not be analysed (a minute saved): it is typed Any to mypyc
+MYPYC_FLAGS = ["--follow-imports=skip", "--ignore-missing-imports"]
+
+
+class BuildOrStayPure(build_ext):
+    """build_ext that has mypyc write the C of COMPILED (only when it builds, not for every setup.py call) and
+    leaves the modules plain Python, with a warning, when mypyc or a C compiler is missing."""
+
+    def finalize_options(self):
+        if any(isinstance(ext, _Placeholder) for ext in self.distribution.ext_modules or ()):
+            try:
+                from mypyc.build import mypycify
+            except ImportError:
+                print("mypyc is not installed: the graph builder stays plain Python", file=sys.stderr)
+                self.distribution.ext_modules = []
+            else:
+                self.distribution.ext_modules = mypycify(
+                    [*MYPYC_FLAGS, *COMPILED], opt_level="3", group_name="mixing_kb")
+        super().finalize_options()
+
+    def run(self):
+        try:
+            super().run()
+        except (CCompilerError, ExecError, PlatformError) as exc:
+            print(f"could not compile {', '.join(COMPILED)} ({exc}): it stays plain Python", file=sys.stderr)
+
+
+class _Placeholder(Extension):
+    """What tells setuptools there are modules to compile; BuildOrStayPure puts mypyc's in their place."""
+
+
+def _placeholders():
+    if os.environ.get("MIXING_KB_PURE_PYTHON"):
+        return []
+    return [_Placeholder(path[:-3].replace("/", "."), [path]) for path in COMPILED]
+
+
+setup(
+    cmdclass={"build_py": BuildWithVendor, "sdist": SdistWithVendor, "build_ext": BuildOrStayPure},
+    ext_modules=_placeholders(),
+)

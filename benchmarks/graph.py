@@ -13,7 +13,9 @@ Each measurement is a fresh process that first handles the small mixing ontology
 (start-up costs are not counted; for the project, that includes waiting until the thread pools of
 numpy's and scipy's OpenBLAS, which spin for a moment after they load and which the upload never uses,
 have gone idle), then the file --repeat times (3), and reports the median run; the peak memory (max
-RSS) is that process's own. The 535k-triple and 100k-class cases run once.
+RSS) is that process's own. The 535k-triple and 100k-class cases run once. On the goal's file (cdno-sized
+RDF/XML) project and baseline are measured in turn three times, and each side's median round is compared,
+so that a change in the machine's speed during the run (other work on it) weighs on both alike.
 
 The 100k-class case (generated, served as Turtle): the upload through the Flask test client
 (POST /api/ontologies), then GET /graph without focus (the top of the hierarchy, partial) and with
@@ -54,6 +56,7 @@ CDNO_RDF = "synthetic cdno-sized (RDF/XML)"
 BIG = "synthetic 50k classes (RDF/XML)"
 HUGE_CLASSES = 100_000
 NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
+GOAL_ROUNDS = 3  # rounds of project and baseline in turn on the goal's file
 
 
 def run_project(path: Path) -> dict:
@@ -288,6 +291,12 @@ def measure(kind: str, path: Path, repeat: int, timeout: int = 3600) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _median_round(runs: list[dict]) -> dict:
+    """The run of median CPU seconds among rounds of one side (a failed one, if any failed)."""
+    failed = [r for r in runs if "cpu_s" not in r]
+    return failed[0] if failed else sorted(runs, key=lambda r: r["cpu_s"])[len(runs) // 2]
+
+
 def functional_as_rdfxml(path: Path, folder: Path) -> Path:
     """The same ontology in RDF/XML, so the baseline has something it can read."""
     import pyhornedowl
@@ -372,10 +381,16 @@ def main(argv=None) -> int:
     print(f"{'ontology':36}{'triples':>8}{'project':>17}{'baseline':>17}{'ratio':>7}{'proj MB':>8}{'base MB':>8}"
           "  nodes/edges (project)")
     results = {}
+    rounds: list[tuple[dict, dict]] = []
     for name, path, baseline_path in cases:
         repeat = 1 if name == BIG else args.repeat  # the big one: once each
-        project = measure("project", path, repeat)
-        baseline = measure("baseline", baseline_path or path, repeat)
+        # the goal's case: project and baseline in turn, GOAL_ROUNDS times, so that a change in the machine's speed
+        # (other work on it) during the run weighs on both alike; each side's median round is the one shown
+        pairs = [(measure("project", path, repeat), measure("baseline", baseline_path or path, repeat))
+                 for _ in range(GOAL_ROUNDS if name == CDNO_RDF else 1)]
+        if name == CDNO_RDF:
+            rounds = pairs
+        project, baseline = (_median_round([pair[side] for pair in pairs]) for side in (0, 1))
         results[name] = (project, baseline)
         if "error" in project:
             print(f"{name:38} project failed: {project['error']}")
@@ -392,6 +407,9 @@ def main(argv=None) -> int:
     # The goal is on cdno's own file, RDF/XML (as OBO publishes it). The functional-syntax copy is shown in the
     # table: py-horned-owl's reading of it alone takes longer than a tenth of the baseline.
     p, b = results[CDNO_RDF]
+    if all("cpu_s" in r for pair in rounds for r in pair):
+        print(f"\n{CDNO_RDF}, {len(rounds)} rounds of project then baseline (CPU s): " + ", ".join(
+            f"{pp['cpu_s']:.3f} / {bb['cpu_s']:.3f} = {bb['cpu_s'] / pp['cpu_s']:.1f}x" for pp, bb in rounds))
     if "cpu_s" in p and "cpu_s" in b:
         goals = [(f"{CDNO_RDF}: upload + whole graph at least 10x faster than the rdflib way "
                   f"({p['cpu_s']:.3f} s against {b['cpu_s']:.3f} s of CPU, {b['cpu_s'] / p['cpu_s']:.1f}x)",

@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import sysconfig
 import time
 import urllib.error
 import urllib.request
@@ -21,6 +22,7 @@ import pytest
 import rdflib
 
 import mixing_kb
+from mixing_kb.core.compiled import COMPILED
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mixing_kb"
@@ -42,9 +44,16 @@ def source_files() -> set[str]:
     for path in PACKAGE.rglob("*"):
         relative = path.relative_to(ROOT)
         copied = relative.parts[:3] == ("mixing_kb", "web", "vendor")
-        if path.is_file() and "__pycache__" not in relative.parts and not copied:
+        built = path.suffix == ".so"  # what the editable install compiled in place (compiled_names)
+        if path.is_file() and "__pycache__" not in relative.parts and not copied and not built:
             files.add(relative.as_posix())
     return files
+
+
+def compiler_at_hand() -> bool:
+    """Whether setup.py can compile here: a C compiler and this interpreter's headers."""
+    headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
+    return shutil.which(sysconfig.get_config_var("CC").split()[0]) is not None and headers.is_file()
 
 
 def clean_env(**extra: str) -> dict[str, str]:
@@ -68,7 +77,7 @@ def source(tmp_path_factory) -> Path:
     src = tmp_path_factory.mktemp("src")
     for name in ("pyproject.toml", "setup.py", "README.md"):
         shutil.copy2(ROOT / name, src / name)
-    shutil.copytree(PACKAGE, src / "mixing_kb", ignore=shutil.ignore_patterns("__pycache__", "vendor"))
+    shutil.copytree(PACKAGE, src / "mixing_kb", ignore=shutil.ignore_patterns("__pycache__", "vendor", "*.so"))
     (src / "node_modules").symlink_to(ROOT / "node_modules", target_is_directory=True)
     return src
 
@@ -116,12 +125,27 @@ def venv(wheel, tmp_path_factory) -> Venv:
 
 # ---- the wheel's contents
 
+def compiled_names(names) -> set[str]:
+    """The extension modules among a wheel's names: what setup.py compiled with mypyc."""
+    return {n for n in names if n.endswith(".so")}
+
+
 def test_the_wheel_carries_every_file_of_the_package_and_nothing_else(wheel_names):
-    inside = {n for n in wheel_names if n.startswith("mixing_kb/") and not n.startswith("mixing_kb/web/vendor/")}
+    inside = {n for n in wheel_names if n.startswith("mixing_kb/") and not n.startswith("mixing_kb/web/vendor/")
+              and n not in compiled_names(wheel_names)}
     expected = source_files()
     assert {"mixing_kb/ontology/mixing.owl", "mixing_kb/web/templates/index.html"} <= expected
     assert expected - inside == set(), "missing from the wheel"
     assert inside - expected == set(), "in the wheel but not in the source tree"
+
+
+def test_the_wheel_carries_the_compiled_modules_and_their_sources_where_a_compiler_is(wheel_names):
+    if not compiler_at_hand():
+        pytest.skip("no C compiler or no Python.h: setup.py leaves the modules plain Python")
+    tag = sysconfig.get_config_var("EXT_SUFFIX")
+    expected = {name.replace(".", "/") + tag for name in COMPILED} | {"mixing_kb__mypyc" + tag}
+    assert compiled_names(wheel_names) == expected
+    assert {name.replace(".", "/") + ".py" for name in COMPILED} <= wheel_names  # the source, for the freshness check
 
 
 def test_the_wheel_carries_every_static_file(wheel_names):
@@ -157,6 +181,15 @@ def test_the_wheel_declares_the_console_script(wheel):
 
 
 # ---- installed in a venv
+
+def test_the_venv_runs_the_compiled_graph_builder_from_the_wheel(venv):
+    if not compiler_at_hand():
+        pytest.skip("no C compiler or no Python.h: setup.py leaves the modules plain Python")
+    code = "import importlib, sys; [print(importlib.import_module(name).__file__) for name in sys.argv[1:]]"
+    out = run(venv.bin("python"), "-c", code, *COMPILED, cwd=venv.empty)
+    assert [Path(line).name for line in out.splitlines()] == [
+        name.rsplit(".", 1)[1] + sysconfig.get_config_var("EXT_SUFFIX") for name in COMPILED]
+
 
 def test_the_venv_imports_mixing_kb_from_its_own_site_packages(venv):
     out = run(venv.bin("python"), "-c",

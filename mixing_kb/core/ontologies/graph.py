@@ -11,10 +11,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import pyoxigraph as ox
+from mypy_extensions import mypyc_attr
 
+from ..compiled import check_fresh
 from ..models import VIEWS
 from ..namespaces import DUL, MIX, OWL, RDF, RDFS, SKOS, SOMA, XSD
 from ..namespaces import local_name as _local
+
+check_fresh(__file__)  # built by setup.py with mypyc: never one older than this file
 
 __all__ = ["OntologyGraph", "build_graph", "Edge", "Node", "VIEWS"]
 
@@ -148,7 +152,7 @@ def _first_objects(s, o, mask, terms: int):
 
     subjects, objects = s[mask], o[mask]
     first = np.concatenate(([True], subjects[1:] != subjects[:-1]))[:len(subjects)]
-    table = np.full(terms, -1, dtype=np.int64)
+    table: np.ndarray = np.full(terms, -1, dtype=np.int64)
     table[subjects[first]] = objects[first]
     return table
 
@@ -250,6 +254,7 @@ class OntologyGraph:
         return {"nodes": nodes, "edges": edges, "groups": self.groups, "stats": self.stats}
 
 
+@mypyc_attr(allow_interpreted_subclasses=True)  # entity.py and neighbourhood.py build on it
 class _Builder:
     """One pass over the triples into indexes, then the compact graph."""
 
@@ -382,7 +387,7 @@ class _Builder:
                 props[p] = [o]
             else:
                 values.append(o)
-        named = np.zeros(len(terms), dtype=bool)
+        named: np.ndarray = np.zeros(len(terms), dtype=bool)
         named[np.fromiter(index.named.values(), dtype=np.int64, count=len(index.named))] = True
         rows_s, rows_p, rows_o = s_col[expression], p_col[expression], o_col[expression]
         self._index_shapes(key_array, rows_s, rows_p, rows_o, ids, blank, named)
@@ -421,7 +426,7 @@ class _Builder:
 
         if not len(s):
             return
-        rank_of = np.full(len(ids), _NO_RANK, dtype=np.int16)
+        rank_of: np.ndarray = np.full(len(ids), _NO_RANK, dtype=np.int16)
         for pred, (rank, _) in _SHAPES.items():
             rank_of[ids[pred]] = rank
         starts = np.flatnonzero(np.concatenate(([True], s[1:] != s[:-1])))  # the rows are sorted by subject
@@ -429,7 +434,7 @@ class _Builder:
         shaped = lowest < _NO_RANK
         self._shapes.update(zip(key_array[s[starts[shaped]]].tolist(),
                                 map(_SHAPE_BY_RANK.__getitem__, lowest[shaped].tolist()), strict=True))
-        ranks = np.full(len(blank), _NO_RANK, dtype=np.int16)
+        ranks: np.ndarray = np.full(len(blank), _NO_RANK, dtype=np.int16)
         ranks[s[starts]] = lowest
         shape_pred = np.array([ids[shape[0] or shape[2]] for shape in _SHAPE_BY_RANK] + [-1])[ranks]
         value = _first_objects(s, o, p == shape_pred[s], len(blank))
@@ -454,10 +459,10 @@ class _Builder:
 
         firsts = _first_objects(s, o, p == ids[FIRST], len(blank))
         rests = _first_objects(s, o, p == ids[REST], len(blank))
-        cell = np.zeros(len(blank), dtype=bool)
+        cell: np.ndarray = np.zeros(len(blank), dtype=bool)
         cell[s] = True  # a blank node with rows here: a key of self.blank, as list_items asks
         listed = (p == ids[OWL + "intersectionOf"]) | (p == ids[OWL + "unionOf"]) | (p == ids[OWL + "oneOf"])
-        head = np.zeros(len(blank), dtype=bool)
+        head: np.ndarray = np.zeros(len(blank), dtype=bool)
         head[o[listed]] = True
         heads = np.flatnonzero(head & blank)
         cur, alive = heads.copy(), np.arange(len(heads))
@@ -476,7 +481,7 @@ class _Builder:
             on = nxt >= 0
             alive = alive[on]
             cur[alive] = nxt[on]
-        done = np.ones(len(heads), dtype=bool)
+        done: np.ndarray = np.ones(len(heads), dtype=bool)
         done[alive] = False  # not at their end yet: left to list_items, which looks for a cycle too
         if not walked:
             return
