@@ -28,6 +28,9 @@ from .security import form_upload
 bp = Blueprint("ontologies", __name__, url_prefix="/api/ontologies")
 
 _OWN = "ontologies"  # the session's list of the ids this client uploaded
+# a smaller file's garbage is best left to what comes next (its graph), which reuses it: handed back to the OS
+# (malloc_trim), it would be faulted in again
+_RELEASE_AFTER_BYTES = 16 << 20
 _OWN_MAX = 50
 
 
@@ -86,7 +89,7 @@ def upload_ontology():
         data, filename = _uploaded_file()
         own = _own_ids()
         record = _store().add(data, filename=filename, among=own)  # the same file again: its record
-    if len(data) > 1 << 20:
+    if len(data) > _RELEASE_AFTER_BYTES:
         del data
         release_memory()  # the parse of a big file leaves much garbage behind
     again = record.id in own

@@ -41,6 +41,9 @@ GRAPH_MAX_TRIPLES = 250_000
 BYTES_PER_ELEMENT = 1100
 # below this the garbage of a build is small, and a full collection would cost more than it gives back
 _RELEASE_AFTER_TRIPLES = 100_000
+# and below this weight (Explored.weigh) what is dropped is best left to the next upload, which reuses it: handing
+# it back to the OS (malloc_trim) has that upload fault it in again, a tenth of a cdno-sized upload's time
+_RELEASE_AFTER_BYTES = 64 << 20
 _SWEEP_S = 5.0  # how often a worker looks for ontologies that another worker deleted
 BYTES_PER_CLASS = 400
 _MAX_OWNERS = 200_000  # expression node owners noted from the parts drawn
@@ -218,9 +221,10 @@ class Explorer:
         self._swept = time.monotonic()
         stale = [key for key in self._cache.keys() if not self._current(key)]
         if stale:
-            self._cache.discard(lambda key: key in stale)
-            self._json.discard(lambda key: key[0] in stale)
-            _release()
+            dropped = self._cache.discard(lambda key: key in stale)
+            dropped += self._json.discard(lambda key: key[0] in stale)
+            if dropped >= _RELEASE_AFTER_BYTES:
+                _release()
 
     def _current(self, key: tuple) -> bool:
         try:
@@ -232,7 +236,7 @@ class Explorer:
         """Drop everything kept of an ontology, and give the memory it held back to the OS."""
         dropped = self._cache.discard(lambda key: key[0] == ontology_id)
         dropped += self._json.discard(lambda key: key[0][0] == ontology_id)
-        if dropped:  # not for nothing: a collection costs time, and anyone may ask to delete
+        if dropped >= _RELEASE_AFTER_BYTES:  # not for nothing: a collection costs time, and anyone may ask to delete
             _release()
 
     def holds(self, ontology_id: str) -> bool:
