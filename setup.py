@@ -75,8 +75,13 @@ class BuildOrStayPure(build_ext):
                 print("mypyc is not installed: the graph builder stays plain Python", file=sys.stderr)
                 self.distribution.ext_modules = []
             else:
-                self.distribution.ext_modules = mypycify(
-                    [*MYPYC_FLAGS, *COMPILED], opt_level="3", group_name="mixing_kb")
+                try:
+                    self.distribution.ext_modules = mypycify(
+                        [*MYPYC_FLAGS, *COMPILED], opt_level="3", group_name="mixing_kb")
+                except (Exception, SystemExit) as exc:  # a mypy that finds fault with the source exits
+                    print(f"mypyc cannot compile {', '.join(COMPILED)} ({exc!r}): it stays plain Python",
+                          file=sys.stderr)
+                    self.distribution.ext_modules = []
         super().finalize_options()
 
     def run(self):
