@@ -328,7 +328,7 @@ def _reach(todo: list[int], step, named, is_blank, found: set[int], seen: set[in
 class _Finder(_Tracer):
     """The tracer, drawing no edges and titling no nodes: only the node ids and their owners are wanted."""
 
-    def edge(self, source, target, label, kind, via, pattern) -> None:
+    def edge(self, source, target, label, kind, via, pattern, eid=None) -> None:
         return None
 
     def title(self, iri: str, label: str) -> str:

@@ -766,42 +766,28 @@ class _Builder:
         if pred is None:
             return
         prop_label, on_property, data = self._props.get(prop) or self._property(prop)
-        # Reached as the filler of another restriction, this restriction is the owner's own node.
-        if via == "filler":
-            rvar = owner.var
-            assert rvar is not None  # that node is an expression node, and those always have a var
-            head: tuple[str, ...] = (rvar + on_property,)
-        else:
-            hasher = _new_hasher()  # _digest, inlined: this runs once per restriction
-            hasher.update(f"{owner.id}\x1f{via}\x1f{self._canon.get(expr) or self.render(expr)}".encode())
-            rvar = "?r_" + hasher.hexdigest()[:8]
-            head = (self._membership(owner, via, rvar), rvar + on_property)
         value = b[pred][0]
         qname = _QNAMES[pred]
+        on_what = ""  # how a cardinality's filler is joined: owl:onClass or owl:onDataRange
         if word in _CARDINALITIES:
             data = data or ON_DATA_RANGE in b
             literal = isinstance(value, ox.Literal)
             label = f"{prop_label} {word} {value.value if literal else value}"
-            if literal:
-                head += (f"{rvar} {qname} {value} .",)
             on = (b.get(ON_CLASS) or b.get(ON_DATA_RANGE) or _NONE)[0]
             if on is None:
                 target = self.named_target(RDFS_LITERAL if data else THING, data=data)
-                pattern = head
             elif isinstance(on, str) and on.startswith("_:"):
                 target = self.wrapped(owner, via, expr, on, depth)
-                pattern = (*head, f"{rvar} {'owl:onDataRange' if data else 'owl:onClass'} {target.var} .")
+                on_what = "owl:onDataRange" if data else "owl:onClass"
             else:
                 if isinstance(on, str):
                     target = self.named_target(on, data=data)
                 else:
                     target = self.value_node(owner.id, prop, on)
                 on_what = "owl:onDataRange" if ON_DATA_RANGE in b else "owl:onClass"
-                pattern = (*head, f"{rvar} {on_what} {target.var} .")
         elif word == "Self":
             label = f"{prop_label} Self"
             target = owner
-            pattern = (*head, f"{rvar} owl:hasSelf {value} .") if isinstance(value, ox.Literal) else head
         elif type(value) is str:
             label = f"{prop_label} {word}"
             if value.startswith("_:"):
@@ -810,14 +796,35 @@ class _Builder:
                 target = self.g.nodes.get(value) or (
                     self.individual_node(value) if word == "value" else
                     self.named_target(value, data=data or ON_DATA_RANGE in b))
-            pattern = (*head, f"{rvar} {qname} {target.var} .")
         else:
             label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
-            target = self.value_node(owner.id + rvar, prop, value)
-            pattern = (*head, f"{rvar} {qname} {target.var} .")
+            target = self.value_node(owner.id + "\x1f" + via + "\x1f" + (self._canon.get(expr) or self.render(expr)),
+                                     prop, value)
+        # the id from what the statement is (its text names its filler and numbers; the property, the predicate and
+        # the filler's joint tell apart what the text does not), and the restriction's variable from the id
+        eid = self._edge_id(owner.id, label, target.id, "restriction", via,
+                            (self._canon.get(expr) or self.render(expr), prop, pred, on_what))
+        # Reached as the filler of another restriction, this restriction is the owner's own node.
+        if via == "filler":
+            rvar = owner.var
+            assert rvar is not None  # that node is an expression node, and those always have a var
+            pattern: tuple[str, ...] = (rvar + on_property,)
+        else:
+            rvar = "?r_" + eid[2:10]
+            pattern = (self._membership(owner, via, rvar), rvar + on_property)
+        if word in _CARDINALITIES:
+            if isinstance(value, ox.Literal):
+                pattern += (f"{rvar} {qname} {value} .",)
+            if on_what:
+                pattern += (f"{rvar} {on_what} {target.var} .",)
+        elif word == "Self":
+            if isinstance(value, ox.Literal):
+                pattern += (f"{rvar} owl:hasSelf {value} .",)
+        else:
+            pattern += (f"{rvar} {qname} {target.var} .",)
         stats = self.g.stats
         stats["restrictions"] = stats.get("restrictions", 0) + 1
-        self.edge(owner, target, label, "restriction", via, pattern)
+        self.edge(owner, target, label, "restriction", via, pattern, eid)
 
     def wrapped(self, owner: Node, via: str, expr: str, filler: str, depth: int) -> Node:
         """The node standing for a complex filler: its operator node, or an AND of one restriction."""
@@ -862,17 +869,24 @@ class _Builder:
                     self.edge(node, target, "", "operand", op, pat)
 
     def edge(
-        self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...]
+        self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...],
+        eid: str | None = None,
     ) -> None:
         sid, tid = source.id, target.id
-        hasher = _new_hasher()  # _digest, inlined: this runs once per edge
-        hasher.update("\x1f".join((sid, label, tid, kind, *pattern)).encode())
-        eid = "e:" + hasher.hexdigest()
+        if eid is None:
+            eid = self._edge_id(sid, label, tid, kind, via)
         edge_ids = self.edge_ids
         if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
         edge_ids.add(eid)
         self.g.edges.append(Edge(eid, sid, tid, label, kind, via, pattern))
+
+    @staticmethod
+    def _edge_id(sid: str, label: str, tid: str, kind: str, via: str | None, extra: tuple[str, ...] = ()) -> str:
+        """An edge's id: the 8-byte blake2b of what tells it from others; its SPARQL pattern follows from that."""
+        hasher = _new_hasher()  # _digest, inlined: this runs once per edge
+        hasher.update("\x1f".join((sid, label, tid, kind, via or "", *extra)).encode())
+        return "e:" + hasher.hexdigest()
 
     # ------------------------------------------------------------------ the whole graph
 
