@@ -5,7 +5,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import os
-import shutil
 import sys
 import sysconfig
 from pathlib import Path
@@ -13,7 +12,7 @@ from pathlib import Path
 import orjson
 import pytest
 
-from mixing_kb.core.compiled import COMPILED, StaleBuildError, check_fresh, is_compiled
+from mixing_kb.core.compiled import COMPILED, StaleBuildError, check_fresh, compiler_at_hand, is_compiled
 from mixing_kb.core.ontologies.loading import load_bytes
 from mixing_kb.core.ontologies.neighbourhood import TripleIndex
 from mixing_kb.core.ontologies.synthetic import generate
@@ -21,11 +20,6 @@ from mixing_kb.core.ontologies.synthetic import generate
 ROOT = Path(__file__).resolve().parents[1]
 ONTOLOGIES = sorted((ROOT / "tests" / "data" / "ontologies").glob("*.owl")) + [ROOT / "ontology" / "mixing.owl"]
 SUFFIX = sysconfig.get_config_var("EXT_SUFFIX")
-
-
-def compiler_at_hand() -> bool:
-    headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
-    return shutil.which(sysconfig.get_config_var("CC").split()[0]) is not None and headers.is_file()
 
 
 def source_module(name: str):

@@ -22,7 +22,7 @@ import pytest
 import rdflib
 
 import mixing_kb
-from mixing_kb.core.compiled import COMPILED
+from mixing_kb.core.compiled import COMPILED, compiler_at_hand
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "mixing_kb"
@@ -48,12 +48,6 @@ def source_files() -> set[str]:
         if path.is_file() and "__pycache__" not in relative.parts and not copied and not built:
             files.add(relative.as_posix())
     return files
-
-
-def compiler_at_hand() -> bool:
-    """Whether setup.py can compile here: a C compiler and this interpreter's headers."""
-    headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
-    return shutil.which(sysconfig.get_config_var("CC").split()[0]) is not None and headers.is_file()
 
 
 def clean_env(**extra: str) -> dict[str, str]:

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import shutil
+import sysconfig
 from pathlib import Path
 
-__all__ = ["COMPILED", "StaleBuildError", "check_fresh", "is_compiled"]
+__all__ = ["COMPILED", "StaleBuildError", "check_fresh", "compiler_at_hand", "is_compiled"]
 
 COMPILED = ("mixing_kb.core.ontologies.graph", "mixing_kb.core.ontologies.layout")
 _SLACK_S = 2.0  # an installer writes a module's .py and its build within moments of each other, in either order
@@ -12,6 +14,13 @@ _SLACK_S = 2.0  # an installer writes a module's .py and its build within moment
 
 class StaleBuildError(ImportError):
     """A compiled module was built from an older version of its .py."""
+
+
+def compiler_at_hand() -> bool:
+    """Whether setup.py can compile here: this interpreter's C compiler and its headers."""
+    compiler = (sysconfig.get_config_var("CC") or "").split()
+    headers = Path(sysconfig.get_paths()["include"]) / "Python.h"
+    return bool(compiler) and shutil.which(compiler[0]) is not None and headers.is_file()
 
 
 def is_compiled(file: str) -> bool:

@@ -233,7 +233,7 @@ class Explorer:
             return False
 
     def forget(self, ontology_id: str) -> None:
-        """Drop everything kept of an ontology, and give the memory it held back to the OS."""
+        """Drop everything kept of an ontology; the memory of a big one goes back to the OS."""
         dropped = self._cache.discard(lambda key: key[0] == ontology_id)
         dropped += self._json.discard(lambda key: key[0][0] == ontology_id)
         if dropped >= _RELEASE_AFTER_BYTES:  # not for nothing: a collection costs time, and anyone may ask to delete
