@@ -2,6 +2,7 @@
 compact graph's builder compiled with mypyc where a C compiler is at hand (else it runs as plain Python)."""
 
 import os
+import runpy
 import shutil
 import sys
 from pathlib import Path
@@ -58,7 +59,9 @@ class SdistWithVendor(sdist):
 
 # Compiled to C by mypyc: the same source, about a fifth quicker at building an upload's graph. The .py stays the
 # source of truth; MIXING_KB_PURE_PYTHON=1 builds nothing.
-COMPILED = ["mixing_kb/core/ontologies/graph.py", "mixing_kb/core/ontologies/layout.py"]  # mixing_kb/core/compiled.py
+# read from the file, not imported: the package's dependencies need not be installed to build it
+COMPILED = [name.replace(".", "/") + ".py"
+            for name in runpy.run_path(str(ROOT / "mixing_kb" / "core" / "compiled.py"))["COMPILED"]]
 # what they import is not compiled and need not be analysed (a minute saved): it is typed Any to mypyc
 MYPYC_FLAGS = ["--follow-imports=skip", "--ignore-missing-imports"]
 

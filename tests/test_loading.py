@@ -953,7 +953,6 @@ def test_an_rdf_xml_file_with_an_invalid_iri_or_language_tag_is_refused_as_the_s
     assert str(strict.value).split(" (line")[0] in refused.value.message  # the strict parser's own words
 
 
-
 _SLOTS = {
     "about": '<owl:Class rdf:about="http://x.org/A{}"/>',
     "used": '<owl:Class rdf:about="http://x.org/A"><rdfs:subClassOf rdf:resource="http://x.org/B{}"/></owl:Class>',

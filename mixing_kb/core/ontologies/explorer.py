@@ -222,9 +222,7 @@ class Explorer:
         stale = [key for key in self._cache.keys() if not self._current(key)]
         if stale:
             dropped = self._cache.discard(lambda key: key in stale)
-            dropped += self._json.discard(lambda key: key[0] in stale)
-            if dropped >= _RELEASE_AFTER_BYTES:
-                _release()
+            _release(dropped + self._json.discard(lambda key: key[0] in stale))
 
     def _current(self, key: tuple) -> bool:
         try:
@@ -235,9 +233,7 @@ class Explorer:
     def forget(self, ontology_id: str) -> None:
         """Drop everything kept of an ontology; the memory of a big one goes back to the OS."""
         dropped = self._cache.discard(lambda key: key[0] == ontology_id)
-        dropped += self._json.discard(lambda key: key[0][0] == ontology_id)
-        if dropped >= _RELEASE_AFTER_BYTES:  # not for nothing: a collection costs time, and anyone may ask to delete
-            _release()
+        _release(dropped + self._json.discard(lambda key: key[0][0] == ontology_id))
 
     def holds(self, ontology_id: str) -> bool:
         """Whether anything of the ontology is kept."""
@@ -264,7 +260,10 @@ class Explorer:
                 release_memory()  # the parse and the build of a big ontology leave much garbage behind
 
 
-def _release() -> None:
-    """After dropping an ontology: the local names its build memoised too, then the memory back to the OS."""
+def _release(dropped: int) -> None:
+    """After dropping what weighed dropped bytes, if that is big: the local names its build memoised too, then
+    the memory back to the OS (not for nothing: a collection costs time, and anyone may ask to delete)."""
+    if dropped < _RELEASE_AFTER_BYTES:
+        return
     local_name.cache_clear()
     release_memory()

@@ -766,6 +766,7 @@ class _Builder:
         if pred is None:
             return
         prop_label, on_property, data = self._props.get(prop) or self._property(prop)
+        text = self._canon.get(expr) or self.render(expr)
         value = b[pred][0]
         qname = _QNAMES[pred]
         on_what = ""  # how a cardinality's filler is joined: owl:onClass or owl:onDataRange
@@ -798,12 +799,10 @@ class _Builder:
                     self.named_target(value, data=data or ON_DATA_RANGE in b))
         else:
             label = f"{prop_label} {word} {value.value}" if word == "value" else f"{prop_label} {word}"
-            target = self.value_node(owner.id + "\x1f" + via + "\x1f" + (self._canon.get(expr) or self.render(expr)),
-                                     prop, value)
+            target = self.value_node(f"{owner.id}\x1f{via}\x1f{text}", prop, value)
         # the id from what the statement is (its text names its filler and numbers; the property, the predicate and
         # the filler's joint tell apart what the text does not), and the restriction's variable from the id
-        eid = self._edge_id(owner.id, label, target.id, "restriction", via,
-                            (self._canon.get(expr) or self.render(expr), prop, pred, on_what))
+        eid = self._edge_id(owner.id, label, target.id, "restriction", via, (text, prop, pred, on_what))
         # Reached as the filler of another restriction, this restriction is the owner's own node.
         if via == "filler":
             rvar = owner.var

@@ -1363,12 +1363,12 @@ class _LineReader:
         iri = first == _IRI
         base = len(self.terms)
         iri_ids = ids[iri].tolist()
-        iris = pc.binary_slice(terms.filter(pa.array(iri)), 1, -1).cast(pa.string()).to_numpy(zero_copy_only=False)
-        for i, name in zip(iri_ids, iris.tolist(), strict=True):
+        iris = pc.binary_slice(terms.filter(pa.array(iri)), 1, -1).cast(pa.string()).to_pylist()
+        for i, name in zip(iri_ids, iris, strict=True):
             added[i - base] = name
-        self.named.update(zip(iris.tolist(), iri_ids, strict=True))
+        self.named.update(zip(iris, iri_ids, strict=True))
         if self.check_terms:
-            _check_iris(iris.tolist())
+            _check_iris(iris)
         self.blank_ids += ids[first == _BLANK].tolist()
         return added
 
