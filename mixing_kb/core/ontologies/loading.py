@@ -1144,13 +1144,13 @@ def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True, che
         # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
         # refuse them, so the stored copy could not be read back. A quote followed by this can only end a line.
         ntriples = ntriples.replace(_LANG_STRING_END, b'" .\n')
-    lines = _lines(ntriples)
-    if keep and len(pc.unique(lines)) != len(lines):  # most files have no duplicate
+    reader = _LineReader(keep=keep, check_terms=check_terms, dedupe=keep)
+    reader.feed(_lines(ntriples))
+    if reader.duplicates:  # most files have no duplicate
         kept = list(dict.fromkeys(ntriples.split(b"\n")[:-1]))
         ntriples = b"\n".join(kept) + b"\n" if kept else b""
-        lines = _lines(ntriples)
-    reader = _LineReader(keep=keep, check_terms=check_terms)
-    reader.feed(lines)
+        reader = _LineReader(keep=keep, check_terms=check_terms)
+        reader.feed(_lines(ntriples))
     columns = reader.columns()
     links = _Links(columns, reader.blank_ids, reader.links, reader.blank_terms() if reader.links else {})
     return _Read(ntriples, links, reader.ontology_iri, reader.imports, columns)
@@ -1214,23 +1214,26 @@ def _check_iris(iris: Iterable[str]) -> None:
         raise _UncheckedTerm from None
 
 
-def _check_terms(predicates: list[bytes], s: pa.Array, o: pa.Array, s_first: np.ndarray, o_first: np.ndarray,
-                 used: np.ndarray) -> pa.Array:
+def _check_terms(terms: pa.Array, first: np.ndarray, names: list[bytes], s: np.ndarray, o: np.ndarray,
+                 s_first: np.ndarray, o_first: np.ndarray, used: np.ndarray) -> np.ndarray:
     """What the numbering of a lenient parse's lines does not check: that each line is an IRI or a blank node,
-    an IRI and a term; its predicates; every literal's language tag or datatype. The IRIs of the rows the
-    graph does not use, each once, are left to check."""
-    s_last, o_last = _first_bytes(s, last=True), _first_bytes(o, last=True)
+    an IRI and a term; its predicates; every literal's language tag or datatype. The codes (in terms) of the
+    IRIs of the rows the graph does not use are left to check."""
+    last = _first_bytes(terms, last=True)
     iri_s, iri_o, literal = s_first == _IRI, o_first == _IRI, o_first == _LITERAL
     if not ((iri_s | (s_first == _BLANK)).all() and (iri_o | literal | (o_first == _BLANK)).all()
-            and (s_last[iri_s] == _IRI_END).all() and (o_last[iri_o] == _IRI_END).all()
-            and all(p[:1] == b"<" and p[-1:] == b">" for p in predicates)):
+            and (last[s[iri_s]] == _IRI_END).all() and (last[o[iri_o]] == _IRI_END).all()
+            and all(p[:1] == b"<" and p[-1:] == b">" for p in names)):
         raise _UncheckedTerm
-    _check_iris(t[1:-1].decode() for t in predicates)
+    _check_iris(t[1:-1].decode() for t in names)
     others = ~used
-    named = pc.unique(pa.concat_arrays([s.filter(pa.array(others & iri_s)), o.filter(pa.array(others & iri_o))]))
+    unchecked = np.zeros(len(terms), dtype=bool)
+    unchecked[s[others & iri_s]] = True
+    unchecked[o[others & iri_o]] = True
     if not literal.any():
-        return named
-    literals = o.filter(pa.array(literal))
+        return unchecked
+    # each literal once: the dictionary holds every distinct one
+    literals = terms.filter(pa.array(first == _LITERAL))
     if not pc.all(pc.match_substring_regex(literals, _LITERAL_TOKEN)).as_py():
         raise _UncheckedTerm  # a quote or a line break inside, or something after it that is no tag or datatype
     # what follows a literal's closing quote, the last quote in it (one inside is written \\")
@@ -1245,15 +1248,20 @@ def _check_terms(predicates: list[bytes], s: pa.Array, o: pa.Array, s_first: np.
                 raise _UncheckedTerm
     except ValueError:
         raise _UncheckedTerm from None
-    return named
+    return unchecked
+
+
+# odd 64-bit constants mixing a row's three codes into one key, for the quick test for duplicate rows
+_MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F), np.uint64(0x165667B19E3779F9))
 
 
 class _LineReader:
     """Columns, blank-node links and the header, from N-Triples lines fed in one or more batches, read
-    with Arrow and numpy rather than a Python step per line."""
+    with Arrow and numpy rather than a Python step per line: each batch's terms coded once by Arrow's
+    hash table, then every step on the integer codes."""
 
-    def __init__(self, *, keep: bool, check_terms: bool = False) -> None:
-        self.keep, self.check_terms = keep, check_terms
+    def __init__(self, *, keep: bool, check_terms: bool = False, dedupe: bool = False) -> None:
+        self.keep, self.check_terms, self.dedupe = keep, check_terms, dedupe
         self.terms: list = []  # id -> IRI (str), Literal, or None for a blank node
         self.named: dict[str, int] = {}
         self.blank_ids: list[int] = []
@@ -1267,92 +1275,107 @@ class _LineReader:
         self.ontology_iri: str | None = None
         self.imports: list[str] = []
         self.count = self.literal_bytes = 0
+        self.duplicates = False  # with dedupe: whether a batch may repeat a line (then read it again, deduplicated)
 
     def feed(self, lines: pa.Array) -> None:
         """Read a batch of whole lines (as _lines gives them)."""
-        self.count += len(lines)
-        if not len(lines):
+        n = len(lines)
+        self.count += n
+        if not n:
             return
-        parts = pc.split_pattern(lines, pattern=b" ", max_splits=2)
-        try:
-            s, p, o = (pc.list_element(parts, k) for k in range(3))
-        except pa.ArrowException:  # a line of fewer than three terms: only a lenient parse's broken IRI makes one
+        values = pc.split_pattern(lines, pattern=b" ", max_splits=2).flatten()
+        if len(values) != 3 * n:  # a line of fewer than three terms: only a lenient parse's broken IRI makes one
             if self.check_terms:
-                raise _UncheckedTerm from None
-            raise
-        del parts
-        coded = pc.dictionary_encode(p)
-        names, p_codes = coded.dictionary.to_pylist(), coded.indices.to_numpy()
-        pid = np.array([_PREDICATE_TERMS.get(name, -1) for name in names], dtype=np.int16)[p_codes]
+                raise _UncheckedTerm
+            raise pa.ArrowInvalid("An N-Triples line without a subject, a predicate and an object.")
+        coded = pc.dictionary_encode(values)
+        terms = coded.dictionary
+        codes = coded.indices.to_numpy()
+        s, p, o = codes[0::3], codes[1::3], codes[2::3]
+        if self.dedupe:
+            key = s.astype(np.uint64) * _MIX[0] + p.astype(np.uint64) * _MIX[1] + o.astype(np.uint64) * _MIX[2]
+            if len(pc.unique(pa.array(key))) != n:  # most files have no duplicate; a clash of keys only costs time
+                self.duplicates = True
+                return
+        first = _first_bytes(terms)
+        predicates = np.flatnonzero(np.bincount(p, minlength=len(terms)))
+        names = terms.take(pa.array(predicates)).to_pylist()
+        pid_of = np.full(len(terms), -1, dtype=np.int16)
+        pid_of[predicates] = [_PREDICATE_TERMS.get(name, -1) for name in names]
+        pid = pid_of[p]
         used = pid >= 0
-        s_first, o_first = _first_bytes(s), _first_bytes(o)
-        unused_iris = _check_terms(names, s, o, s_first, o_first, used) if self.check_terms else None
+        s_first, o_first = first[s], first[o]
+        unchecked = _check_terms(terms, first, names, s, o, s_first, o_first, used) if self.check_terms else None
         if not used.all():
-            self._other_rows(s, o, s_first, o_first, used,
-                             names.index(_IMPORTS_TERM) if _IMPORTS_TERM in names else -1, p_codes)
-            s, o, pid, o_first = s.filter(used), o.filter(used), pid[used], o_first[used]
+            imports = int(predicates[names.index(_IMPORTS_TERM)]) if _IMPORTS_TERM in names else -1
+            self._other_rows(terms, s, o, s_first, o_first, used, imports, p)
+            s, o, pid, o_first = s[used], o[used], pid[used], o_first[used]
         literal = o_first == _LITERAL
-        s_ids, o_ids = self._number(s, o, literal)
-        if unused_iris is not None and len(unused_iris):
-            if self._known:  # those the numbering checked are not checked again
-                unused_iris = unused_iris.filter(pc.invert(pc.is_in(unused_iris, pa.concat_arrays(self._known))))
+        s_ids, o_ids, numbered = self._number(terms, s, o, literal)
+        if unchecked is not None:
+            unchecked[numbered] = False  # checked as they were numbered
+            unused_iris = terms.filter(pa.array(unchecked))
+            if len(unused_iris) and len(self._known) > 1:  # those earlier batches numbered are not checked again
+                unused_iris = unused_iris.filter(pc.invert(pc.is_in(unused_iris, pa.concat_arrays(self._known[:-1]))))
             _check_iris(t[1:-1].decode() for t in unused_iris.to_pylist())
         self._rows.append((s_ids, pid, o_ids))
         self.rows += len(s_ids)
 
-    def _other_rows(self, s: pa.Array, o: pa.Array, s_first: np.ndarray, o_first: np.ndarray, used: np.ndarray,
-                    imports: int, p_codes: np.ndarray) -> None:
+    def _other_rows(self, terms: pa.Array, s: np.ndarray, o: np.ndarray, s_first: np.ndarray, o_first: np.ndarray,
+                    used: np.ndarray, imports: int, p: np.ndarray) -> None:
         """The links between blank nodes and the owl:imports of the rows the graph does not use."""
         if imports >= 0:
-            named_import = (p_codes == imports) & (o_first == _IRI)
-            self.imports += [iri[1:-1].decode() for iri in o.filter(named_import).to_pylist()]
+            named_import = (p == imports) & (o_first == _IRI)
+            self.imports += [iri[1:-1].decode() for iri in terms.take(pa.array(o[named_import])).to_pylist()]
         if self.keep:
             link = ~used & (o_first == _BLANK) & (s_first == _BLANK)
             if link.any():
                 before = self.rows + np.cumsum(used) - used  # the rows of the Columns before each
-                self.links += zip(s.filter(link).to_pylist(), o.filter(link).to_pylist(),
+                self.links += zip(terms.take(pa.array(s[link])).to_pylist(), terms.take(pa.array(o[link])).to_pylist(),
                                   before[link].tolist(), strict=True)
 
-    def _number(self, s: pa.Array, o: pa.Array, literal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The ids of the subjects and objects of the rows, numbered in the order they first come (subject,
-        then object, row by row), each literal a term of its own; the new terms added to terms."""
+    def _number(self, terms: pa.Array, s: np.ndarray, o: np.ndarray,
+                literal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ids of the subjects and objects (codes in terms) of the rows, numbered in the order they first come
+        (subject, then object, row by row), each literal a term of its own; the new terms added to terms; and
+        the codes of the IRIs and blank nodes numbered."""
         m, base = len(s), len(self.terms)
         if not m:
-            return np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32)
-        # the sequence s0 o0 s1 o1 ..., its IRIs and blank nodes coded by Arrow's hash table
-        position = np.arange(2 * m, dtype=np.int64)
-        named_pos = np.concatenate([position[0::2], position[1::2][~literal]])
-        order = np.argsort(named_pos, kind="stable")
-        sequence = pa.concat_arrays([s, o.filter(pa.array(~literal))]).take(pa.array(order))
-        named_pos = named_pos[order]
-        coded = pc.dictionary_encode(sequence)
-        codes = coded.indices.to_numpy().astype(np.int64)
-        terms = coded.dictionary
-        fresh = np.ones(len(terms), dtype=bool)
-        known_id = np.zeros(len(terms), dtype=np.int64)
+            return np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int64)
+        # the sequence s0 o0 s1 o1 ..., its IRIs and blank nodes ranked by Arrow's hash table of their codes
+        sequence = np.empty(2 * m, dtype=s.dtype)
+        sequence[0::2], sequence[1::2] = s, o
+        is_named = np.ones(2 * m, dtype=bool)
+        is_named[1::2] = ~literal
+        named_pos = np.flatnonzero(is_named)
+        coded = pc.dictionary_encode(pa.array(sequence[named_pos]))
+        order = coded.dictionary.to_numpy()  # the codes in terms, in the order they first come
+        ranks = coded.indices.to_numpy().astype(np.int64)
+        fresh = np.ones(len(order), dtype=bool)
+        known_id = np.zeros(len(order), dtype=np.int64)
         if self._known:
-            before = pc.index_in(terms, value_set=pa.concat_arrays(self._known))
+            before = pc.index_in(terms.take(pa.array(order)), value_set=pa.concat_arrays(self._known))
             seen = before.is_valid().to_numpy(zero_copy_only=False)
             fresh = ~seen
             known_id[seen] = np.concatenate(self._known_ids)[before.filter(before.is_valid()).to_numpy()]
-        # Arrow codes the terms in the order they first come, so a code above all before it is a term's first
-        running = np.maximum.accumulate(codes)
-        first = np.ones(len(codes), dtype=bool)
+        # Arrow ranks the codes in the order they first come, so a rank above all before it is a term's first
+        running = np.maximum.accumulate(ranks)
+        first = np.ones(len(ranks), dtype=bool)
         first[1:] = running[1:] > running[:-1]
-        first_pos = named_pos[first]  # of code 0, 1, 2, ...
+        first_pos = named_pos[first]  # of rank 0, 1, 2, ...
         new = np.zeros(2 * m, dtype=np.int64)
         new[first_pos[fresh]] = 1
-        literal_pos = position[1::2][literal]
+        literal_pos = np.flatnonzero(literal) * 2 + 1
         new[literal_pos] = 1
         new_id = base + np.cumsum(new) - 1  # the id of the term new at each position
         term_id = np.where(fresh, new_id[first_pos], known_id)
         ids = np.empty(2 * m, dtype=np.int64)
-        ids[named_pos] = term_id[codes]
+        ids[named_pos] = term_id[ranks]
         ids[literal_pos] = new_id[literal_pos]
-        added = self._add(terms.filter(pa.array(fresh)), term_id[fresh], int(new.sum()))
-        self._literals(o.filter(pa.array(literal)), new_id[literal_pos] - base, added)
+        added = self._add(terms.take(pa.array(order[fresh])), term_id[fresh], int(new.sum()))
+        self._literals(terms, o[literal], new_id[literal_pos] - base, added)
         self.terms += added
-        return ids[0::2].astype(np.int32), ids[1::2].astype(np.int32)
+        return ids[0::2].astype(np.int32), ids[1::2].astype(np.int32), order
 
     def _add(self, terms: pa.Array, ids: np.ndarray, count: int) -> list:
         """The count new terms' list (literals left None), the IRIs among them noted in named."""
@@ -1372,40 +1395,46 @@ class _LineReader:
         self.blank_ids += ids[first == _BLANK].tolist()
         return added
 
-    def _literals(self, tokens: pa.Array, at: np.ndarray, added: list) -> None:
-        """The literals of tokens made pyoxigraph Literals, at their places in added."""
-        if not len(tokens):
+    def _literals(self, terms: pa.Array, codes: np.ndarray, at: np.ndarray, added: list) -> None:
+        """The literals of the codes (in terms) made pyoxigraph Literals, at their places in added: one object
+        for each distinct literal, however often it comes."""
+        if not len(codes):
             return
-        self.literal_bytes += pc.sum(pc.binary_length(tokens)).as_py()
+        distinct, which = np.unique(codes, return_inverse=True)
+        tokens = terms.take(pa.array(distinct))
+        self.literal_bytes += int(pc.binary_length(tokens).to_numpy()[which].sum())
+        made: list = [None] * len(tokens)
         simple = pc.match_substring_regex(tokens, _SIMPLE_LITERAL).to_numpy(zero_copy_only=False)
         if simple.any():
             parts = pc.extract_regex(tokens.filter(pa.array(simple)).cast(pa.string()), _SIMPLE_LITERAL)
             values, languages, datatypes = (parts.field(name).to_numpy(zero_copy_only=False).tolist()
                                             for name in ("value", "language", "datatype"))
             make, named = ox.Literal, dict[str, ox.NamedNode]()
-            for i, value, language, datatype in zip(at[simple].tolist(), values, languages, datatypes, strict=True):
+            for i, value, language, datatype in zip(np.flatnonzero(simple).tolist(), values, languages, datatypes,
+                                                    strict=True):
                 if language:
-                    added[i] = make(value, language=language)
+                    made[i] = make(value, language=language)
                 elif datatype:
                     kind = named.get(datatype)
                     if kind is None:
                         kind = named[datatype] = ox.NamedNode(datatype)
-                    added[i] = make(value, datatype=kind)
+                    made[i] = make(value, datatype=kind)
                 else:
-                    added[i] = make(value)
-        if simple.all():
-            return
-        # the others (escapes, directions) read by pyoxigraph, each behind the same short subject and predicate
-        lines = pc.binary_join_element_wise(_LITERAL_LINE, tokens.filter(pa.array(~simple)), b" .\n", b"")
-        try:
-            objects = [t.object for t in ox.parse(b"".join(lines.to_numpy(zero_copy_only=False)),
-                                                   format=ox.RdfFormat.N_TRIPLES)]
-        except SyntaxError:
-            if self.check_terms:  # a lenient parse's broken literal: the strict parse says where
-                raise _UncheckedTerm from None
-            raise
-        for i, literal in zip(at[~simple].tolist(), objects, strict=True):
-            added[i] = literal
+                    made[i] = make(value)
+        if not simple.all():
+            # the others (escapes, directions) read by pyoxigraph, each behind the same short subject and predicate
+            lines = pc.binary_join_element_wise(_LITERAL_LINE, tokens.filter(pa.array(~simple)), b" .\n", b"")
+            try:
+                objects = [t.object for t in ox.parse(b"".join(lines.to_numpy(zero_copy_only=False)),
+                                                       format=ox.RdfFormat.N_TRIPLES)]
+            except SyntaxError:
+                if self.check_terms:  # a lenient parse's broken literal: the strict parse says where
+                    raise _UncheckedTerm from None
+                raise
+            for i, literal in zip(np.flatnonzero(~simple).tolist(), objects, strict=True):
+                made[i] = literal
+        for i, k in zip(at.tolist(), which.tolist(), strict=True):
+            added[i] = made[k]
 
     def blank_terms(self) -> dict[bytes, int]:
         """The id of each blank node (N-Triples bytes) numbered so far."""
