@@ -1120,19 +1120,20 @@ def read_columns_file(path: str | os.PathLike, *, chunk_bytes: int = 8 << 20) ->
             chunk = rest + chunk
             cut = chunk.rfind(b"\n") + 1
             rest = chunk[cut:]
-            reader.feed(_lines(chunk[:cut]))
+            reader.feed(chunk[:cut])
         if rest.strip():
-            reader.feed(_lines(rest + b"\n"))
+            reader.feed(rest + b"\n")
     return reader.columns()
 
 
 _LANG_STRING_END = f'"^^<{RDF}langString> .\n'.encode()
-_PREDICATE_TERMS = {f"<{p}>".encode(): i for p, i in _PREDICATE_IDS.items()}
-_ONTOLOGY, _IMPORTS_TERM = OWL + "Ontology", f"<{OWL}imports>".encode()
+# the terms as _tokens gives them: each with the space after it
+_PREDICATE_TERMS = {f"<{p}> ".encode(): i for p, i in _PREDICATE_IDS.items()}
+_ONTOLOGY, _IMPORTS_TERM = OWL + "Ontology", f"<{OWL}imports> ".encode()
 _LITERAL_LINE = b"<a:s> <a:p> "
 # a literal as pyoxigraph writes it without escapes: "value", "value"@language or "value"^^<datatype>
 _SIMPLE_LITERAL = r'^"(?P<value>[^"\\]*)"(?:@(?P<language>[a-zA-Z]+(?:-[a-zA-Z0-9]+)*)|\^\^<(?P<datatype>[^>]+)>)?$'
-_IRI, _IRI_END, _BLANK, _LITERAL = ord("<"), ord(">"), ord("_"), ord('"')
+_IRI, _IRI_END, _BLANK, _LITERAL, _SPACE, _DOT, _NEWLINE = (ord(c) for c in '<>_" .\n')
 
 
 def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True, check_terms: bool = False) -> _Read:
@@ -1145,39 +1146,58 @@ def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True, che
         # refuse them, so the stored copy could not be read back. A quote followed by this can only end a line.
         ntriples = ntriples.replace(_LANG_STRING_END, b'" .\n')
     reader = _LineReader(keep=keep, check_terms=check_terms, dedupe=keep)
-    reader.feed(_lines(ntriples))
+    reader.feed(ntriples)
     if reader.duplicates:  # most files have no duplicate
         kept = list(dict.fromkeys(ntriples.split(b"\n")[:-1]))
         ntriples = b"\n".join(kept) + b"\n" if kept else b""
         reader = _LineReader(keep=keep, check_terms=check_terms)
-        reader.feed(_lines(ntriples))
+        reader.feed(ntriples)
     columns = reader.columns()
     links = _Links(columns, reader.blank_ids, reader.links, reader.blank_terms() if reader.links else {})
     return _Read(ntriples, links, reader.ontology_iri, reader.imports, columns)
 
 
-def _lines(ntriples: bytes) -> pa.Array:
-    """The lines of N-Triples ("s p o .\\n" each, as pyoxigraph writes them) as an Arrow array, without " .\\n"."""
-    large = len(ntriples) >= 1 << 31
-    offsets = np.array([0, len(ntriples)], dtype=np.int64 if large else np.int32)
-    whole = pa.Array.from_buffers(pa.large_binary() if large else pa.binary(), 1,
-                                  [None, pa.py_buffer(offsets), pa.py_buffer(ntriples)])
-    # a raw newline only ends a line in N-Triples (in a literal it is written \\n), so " .\\n" ends each triple
-    lines = pc.split_pattern(whole, pattern=b" .\n").flatten()
-    return lines.slice(0, len(lines) - 1)  # what follows the last one: nothing
+def _tokens(ntriples: bytes) -> pa.Array | None:
+    """The terms of N-Triples lines ("s p o .\\n" each, as pyoxigraph writes them) as one Arrow array over the same
+    bytes, without a copy: four items a line, "s ", "p ", "o " (each with the space after it) and ".\\n"; None
+    when a line has not that shape (only a lenient parse's broken IRI makes one)."""
+    data = np.frombuffer(ntriples, dtype=np.uint8)
+    # a raw newline only ends a line in N-Triples (in a literal it is written \\n)
+    ends = np.flatnonzero(data == _NEWLINE)
+    kind, width = (pa.large_binary(), np.int64) if len(ntriples) >= 1 << 31 else (pa.binary(), np.int32)
+    n = len(ends)
+    if not n:
+        return pa.array([], type=kind)
+    starts = np.empty(n, dtype=np.int64)
+    starts[0], starts[1:] = 0, ends[:-1] + 1
+    # the first two spaces of each line end its subject and its predicate, in which none can be
+    spaces = np.flatnonzero(data == _SPACE)
+    first = np.searchsorted(spaces, starts)
+    if first[-1] + 1 >= len(spaces):  # the last line has fewer than two (the lines' firsts never go down)
+        return None
+    one, two = spaces[first], spaces[first + 1]
+    before = np.maximum(ends - 2, 0)
+    if not ((one > starts) & (two > one + 1) & (two + 1 < before)
+            & (data[ends - 1] == _DOT) & (data[before] == _SPACE)).all():
+        return None
+    offsets = np.empty(4 * n + 1, dtype=width)
+    offsets[0:4 * n:4], offsets[1::4], offsets[2::4], offsets[3::4] = starts, one + 1, two + 1, ends - 1
+    offsets[4 * n] = ends[-1] + 1
+    return pa.Array.from_buffers(kind, 4 * n, [None, pa.py_buffer(offsets), pa.py_buffer(ntriples)])
 
 
-def _first_bytes(tokens: pa.Array, *, last: bool = False) -> np.ndarray:
-    """The first (or last) byte of each item of a binary Arrow array; 0 for an empty one."""
+def _first_bytes(tokens: pa.Array, *, last: int = 0) -> np.ndarray:
+    """The first byte of each item of a binary Arrow array, or with last=k its k-th from the end; 0 for an item
+    too short."""
     out = np.zeros(len(tokens), dtype=np.uint8)
     if not len(tokens):
         return out
     _, offsets, data = tokens.buffers()
     width = np.int64 if pa.types.is_large_binary(tokens.type) else np.int32
     bounds = np.frombuffer(offsets, dtype=width)[tokens.offset:tokens.offset + len(tokens) + 1].astype(np.intp)
-    filled = bounds[1:] > bounds[:-1]
+    filled = bounds[1:] - bounds[:-1] >= max(last, 1)
     if filled.any():
-        out[filled] = np.frombuffer(data, dtype=np.uint8)[(bounds[1:] - 1 if last else bounds[:-1])[filled]]
+        out[filled] = np.frombuffer(data, dtype=np.uint8)[(bounds[1:] - last if last else bounds[:-1])[filled]]
     return out
 
 
@@ -1219,13 +1239,13 @@ def _check_terms(terms: pa.Array, first: np.ndarray, names: list[bytes], s: np.n
     """What the numbering of a lenient parse's lines does not check: that each line is an IRI or a blank node,
     an IRI and a term; its predicates; every literal's language tag or datatype. The codes (in terms) of the
     IRIs of the rows the graph does not use are left to check."""
-    last = _first_bytes(terms, last=True)
+    last = _first_bytes(terms, last=2)  # the byte before the space that follows each term
     iri_s, iri_o, literal = s_first == _IRI, o_first == _IRI, o_first == _LITERAL
     if not ((iri_s | (s_first == _BLANK)).all() and (iri_o | literal | (o_first == _BLANK)).all()
             and (last[s[iri_s]] == _IRI_END).all() and (last[o[iri_o]] == _IRI_END).all()
-            and all(p[:1] == b"<" and p[-1:] == b">" for p in names)):
+            and all(p[:1] == b"<" and p[-2:] == b"> " for p in names)):
         raise _UncheckedTerm
-    _check_iris(t[1:-1].decode() for t in names)
+    _check_iris(t[1:-2].decode() for t in names)
     others = ~used
     unchecked = np.zeros(len(terms), dtype=bool)
     unchecked[s[others & iri_s]] = True
@@ -1233,7 +1253,7 @@ def _check_terms(terms: pa.Array, first: np.ndarray, names: list[bytes], s: np.n
     if not literal.any():
         return unchecked
     # each literal once: the dictionary holds every distinct one
-    literals = terms.filter(pa.array(first == _LITERAL))
+    literals = pc.binary_slice(terms.filter(pa.array(first == _LITERAL)), 0, -1)
     if not pc.all(pc.match_substring_regex(literals, _LITERAL_TOKEN)).as_py():
         raise _UncheckedTerm  # a quote or a line break inside, or something after it that is no tag or datatype
     # what follows a literal's closing quote, the last quote in it (one inside is written \\")
@@ -1277,21 +1297,21 @@ class _LineReader:
         self.count = self.literal_bytes = 0
         self.duplicates = False  # with dedupe: whether a batch may repeat a line (then read it again, deduplicated)
 
-    def feed(self, lines: pa.Array) -> None:
-        """Read a batch of whole lines (as _lines gives them)."""
-        n = len(lines)
-        self.count += n
-        if not n:
-            return
-        values = pc.split_pattern(lines, pattern=b" ", max_splits=2).flatten()
-        if len(values) != 3 * n:  # a line of fewer than three terms: only a lenient parse's broken IRI makes one
+    def feed(self, ntriples: bytes) -> None:
+        """Read a batch of whole N-Triples lines, as pyoxigraph writes them."""
+        values = _tokens(ntriples)
+        if values is None:  # a line of fewer than three terms: only a lenient parse's broken IRI makes one
             if self.check_terms:
                 raise _UncheckedTerm
             raise pa.ArrowInvalid("An N-Triples line without a subject, a predicate and an object.")
+        n = len(values) // 4
+        self.count += n
+        if not n:
+            return
         coded = pc.dictionary_encode(values)
         terms = coded.dictionary
         codes = coded.indices.to_numpy()
-        s, p, o = codes[0::3], codes[1::3], codes[2::3]
+        s, p, o = codes[0::4], codes[1::4], codes[2::4]
         if self.dedupe:
             key = s.astype(np.uint64) * _MIX[0] + p.astype(np.uint64) * _MIX[1] + o.astype(np.uint64) * _MIX[2]
             if len(pc.unique(pa.array(key))) != n:  # most files have no duplicate; a clash of keys only costs time
@@ -1317,7 +1337,7 @@ class _LineReader:
             unused_iris = terms.filter(pa.array(unchecked))
             if len(unused_iris) and len(self._known) > 1:  # those earlier batches numbered are not checked again
                 unused_iris = unused_iris.filter(pc.invert(pc.is_in(unused_iris, pa.concat_arrays(self._known[:-1]))))
-            _check_iris(t[1:-1].decode() for t in unused_iris.to_pylist())
+            _check_iris(t[1:-2].decode() for t in unused_iris.to_pylist())
         self._rows.append((s_ids, pid, o_ids))
         self.rows += len(s_ids)
 
@@ -1326,13 +1346,13 @@ class _LineReader:
         """The links between blank nodes and the owl:imports of the rows the graph does not use."""
         if imports >= 0:
             named_import = (p == imports) & (o_first == _IRI)
-            self.imports += [iri[1:-1].decode() for iri in terms.take(pa.array(o[named_import])).to_pylist()]
+            self.imports += [iri[1:-2].decode() for iri in terms.take(pa.array(o[named_import])).to_pylist()]
         if self.keep:
             link = ~used & (o_first == _BLANK) & (s_first == _BLANK)
             if link.any():
                 before = self.rows + np.cumsum(used) - used  # the rows of the Columns before each
-                self.links += zip(terms.take(pa.array(s[link])).to_pylist(), terms.take(pa.array(o[link])).to_pylist(),
-                                  before[link].tolist(), strict=True)
+                ends = (pc.binary_slice(terms.take(pa.array(side[link])), 0, -1).to_pylist() for side in (s, o))
+                self.links += zip(*ends, before[link].tolist(), strict=True)
 
     def _number(self, terms: pa.Array, s: np.ndarray, o: np.ndarray,
                 literal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1386,7 +1406,7 @@ class _LineReader:
         iri = first == _IRI
         base = len(self.terms)
         iri_ids = ids[iri].tolist()
-        iris = pc.binary_slice(terms.filter(pa.array(iri)), 1, -1).cast(pa.string()).to_pylist()
+        iris = pc.binary_slice(terms.filter(pa.array(iri)), 1, -2).cast(pa.string()).to_pylist()
         for i, name in zip(iri_ids, iris, strict=True):
             added[i - base] = name
         self.named.update(zip(iris, iri_ids, strict=True))
@@ -1401,7 +1421,7 @@ class _LineReader:
         if not len(codes):
             return
         distinct, which = np.unique(codes, return_inverse=True)
-        tokens = terms.take(pa.array(distinct))
+        tokens = pc.binary_slice(terms.take(pa.array(distinct)), 0, -1)  # without the space after each
         self.literal_bytes += int(pc.binary_length(tokens).to_numpy()[which].sum())
         made: list = [None] * len(tokens)
         simple = pc.match_substring_regex(tokens, _SIMPLE_LITERAL).to_numpy(zero_copy_only=False)
@@ -1441,7 +1461,8 @@ class _LineReader:
         out: dict[bytes, int] = {}
         for terms, ids in zip(self._known, self._known_ids, strict=True):
             blank = _first_bytes(terms) == _BLANK
-            out.update(zip(terms.filter(pa.array(blank)).to_pylist(), ids[blank].tolist(), strict=True))
+            named = pc.binary_slice(terms.filter(pa.array(blank)), 0, -1)  # without the space after each
+            out.update(zip(named.to_pylist(), ids[blank].tolist(), strict=True))
         return out
 
     def columns(self) -> Columns:
