@@ -245,15 +245,17 @@ class Explorer:
         # made at upload when this worker took it, else read from its stored copy in chunks
         index = self.store.index(ontology_id)
         try:
-            if len(index) <= self.max_triples:
-                graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
-                explored = Explored(graph, ClassIndex(graph), None, Neighbourhood(index, whole=graph), key, self._json)
-            else:
-                classes = skeleton(index)
-                hood = Neighbourhood(index, whole=classes)
-                explored = Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key,
-                                    self._json)
-            explored.grown = partial(self._reweigh, key, explored)
+            with paused_gc():  # what is built here is kept: no collection would find garbage in it
+                if len(index) <= self.max_triples:
+                    graph = build_graph(index, groups=groups)  # from the index's rows: no second pass over triples
+                    explored = Explored(graph, ClassIndex(graph), None, Neighbourhood(index, whole=graph), key,
+                                        self._json)
+                else:
+                    classes = skeleton(index)
+                    hood = Neighbourhood(index, whole=classes)
+                    explored = Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key,
+                                        self._json)
+                explored.grown = partial(self._reweigh, key, explored)
             return explored
         finally:
             if len(index) > _RELEASE_AFTER_TRIPLES:

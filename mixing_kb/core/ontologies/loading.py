@@ -183,13 +183,18 @@ def load_bytes(data: bytes, *, filename: str | None = None) -> Loaded:
 @contextmanager
 def paused_gc():
     """The cyclic garbage collector off for a while: reading makes millions of small objects and no
-    cycles, which it would scan again and again (a third of the time of a big file)."""
+    cycles, which it would scan again and again (a third of the time of a big file). What was made
+    meanwhile and lives on (terms, indexes, graphs) then joins the oldest generation at once."""
     enabled = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if enabled:
+            # freeze then unfreeze: every tracked object into the oldest generation in two list splices, rather
+            # than through the young collections, each of which would scan all of it (and a graph's is large)
+            gc.freeze()
+            gc.unfreeze()
             gc.enable()
 
 
@@ -776,7 +781,8 @@ def _check_namespaces(data: bytes, fmt: str) -> None:
     """Refuse more than MAX_XML_NAMESPACES declarations in scope at once, and XML literals that copy
     more than MAX_XML_LITERAL_BYTES of them; both make pyoxigraph's time or output grow as a product.
     """
-    literal = b"parseType" in data and _XML_LITERAL.search(data) is not None  # a plain find first: C speed
+    # plain finds first, at C speed: most files have no XML literal, and many say parseType="Collection" often
+    literal = b"parseType" in data and b"Literal" in data and _XML_LITERAL.search(data) is not None
     if not literal and data.count(b"xmlns") <= MAX_XML_NAMESPACES:
         return
     declared = [len(m) for m in _NAMESPACE.findall(data)]
