@@ -161,16 +161,23 @@ def _iri(term: str) -> str:
     return f"<{term}>"
 
 
-@dataclass(slots=True)
+# init=False and an __init__ of their own: compiled, it sets the slots directly, where the one dataclasses
+# generates runs as Python (these are made once per node and edge of every graph)
+@dataclass(slots=True, init=False)
 class Node:
     id: str
     label: str
     kind: str  # class, thing, expression, value, datatype, individual, property
-    group: str = "other"
-    iri: str | None = None
-    title: str | None = None
-    var: str | None = None  # the SPARQL term or variable standing for it
-    undeclared: bool = False
+    group: str
+    iri: str | None
+    title: str | None
+    var: str | None  # the SPARQL term or variable standing for it
+    undeclared: bool
+
+    def __init__(self, id: str, label: str, kind: str, group: str = "other", iri: str | None = None,
+                 title: str | None = None, var: str | None = None, undeclared: bool = False) -> None:
+        self.id, self.label, self.kind, self.group = id, label, kind, group
+        self.iri, self.title, self.var, self.undeclared = iri, title, var, undeclared
 
     def to_vis(self, xy: tuple[float, float] | None = None) -> dict:
         """The node as vis-network's, at xy if given."""
@@ -189,15 +196,20 @@ class Node:
         return out
 
 
-@dataclass(slots=True)
+@dataclass(slots=True, init=False)
 class Edge:
     id: str
     source: str
     target: str
     label: str
     kind: str  # subClassOf, equivalentClass, restriction, operand, implicit, type, subPropertyOf
-    via: str | None = None
-    pattern: tuple[str, ...] = ()
+    via: str | None
+    pattern: tuple[str, ...]
+
+    def __init__(self, id: str, source: str, target: str, label: str, kind: str, via: str | None = None,
+                 pattern: tuple[str, ...] = ()) -> None:
+        self.id, self.source, self.target, self.label, self.kind = id, source, target, label, kind
+        self.via, self.pattern = via, pattern
 
     def to_vis(self) -> dict:
         kind = self.kind
@@ -620,24 +632,25 @@ class _Builder:
 
     def _render(self, term: str, seen: set[str]) -> str:
         b = self.blank.get(term, _NO_PROPS)
-        # the cached texts read without a call: most parts are names or expressions rendered before
-        known, render = self._canon.get, self.render
+        # the cached texts read first: most parts are names or expressions rendered before (through the bound
+        # get: a part may be a Literal, which the dict's str keys would refuse to a compiled call)
+        known = self._canon.get
         pred, op, kind, word = self._shapes.get(term) or self._shape(term, b)
         if op is not None:
             if op == "NOT":
                 m = b[pred][0]
-                return f"(not {known(m) or render(m, seen)})"
-            members = [known(m) or render(m, seen) for m in self.list_items(b[pred][0])]
+                return f"(not {known(m) or self.render(m, seen)})"
+            members = [known(m) or self.render(m, seen) for m in self.list_items(b[pred][0])]
             return "(" + f" {op.lower()} ".join(members) + ")" if op != "ONE OF" else "{" + ", ".join(members) + "}"
         prop = b.get(ON_PROPERTY)
         if not prop or kind is None:
             return "(anonymous)"
         value = b[kind][0]
-        value = known(value) or render(value, seen)
-        prop_text = known(prop[0]) or render(prop[0], seen)
+        value = known(value) or self.render(value, seen)
+        prop_text = known(prop[0]) or self.render(prop[0], seen)
         if word in _CARDINALITIES:
             filler = b.get(ON_CLASS) or b.get(ON_DATA_RANGE)
-            tail = f" {known(filler[0]) or render(filler[0], seen)})" if filler else ")"
+            tail = f" {known(filler[0]) or self.render(filler[0], seen)})" if filler else ")"
             return f"({prop_text} {word} {value}" + tail
         if word == "Self":
             return f"({prop_text} Self)"
@@ -893,13 +906,14 @@ class _Builder:
         g = self.g
         declared = [s for s, ts in self.types.items() if ts & CLASS_TYPES and s not in (THING, NOTHING)]
         g.nodes[THING] = Node(THING, "Thing", "thing", "thing", THING, f"owl:Thing\n{THING}", _iri(THING))
-        nodes, class_node, attach, edge = g.nodes, self.class_node, self.attach, self.edge
+        nodes = g.nodes
+        # the methods called as self.method, not through local names: compiled, that is a direct call
         for iri in sorted(declared):
-            class_node(iri)
+            self.class_node(iri)
         for s, o in (*self.sub, *self.eq):
             if isinstance(o, str) and not o.startswith("_:"):
-                nodes.get(s) or class_node(s)
-                nodes.get(o) or class_node(o)
+                nodes.get(s) or self.class_node(s)
+                nodes.get(o) or self.class_node(o)
         parents, children = g.parents, g.children
         for pairs, relation, sparql in ((self.sub, "subClassOf", "rdfs:subClassOf"),
                                         (self.eq, "equivalentClass", "owl:equivalentClass")):
@@ -907,14 +921,14 @@ class _Builder:
             for s, o in pairs:
                 if subclass and (s == THING or s == NOTHING):
                     continue
-                owner = nodes.get(s) or class_node(s)
+                owner = nodes.get(s) or self.class_node(s)
                 if type(o) is not str:
                     continue
                 if o.startswith("_:"):
-                    attach(owner, relation, o)
+                    self.attach(owner, relation, o)
                 elif o != s:
-                    target = nodes.get(o) or class_node(o)
-                    edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
+                    target = nodes.get(o) or self.class_node(o)
+                    self.edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
                     if subclass:
                         parents[s].append(o)
                         children[o].append(s)
@@ -922,7 +936,7 @@ class _Builder:
         thing, comments = nodes[THING], self.comments
         for node in classes:
             if node.id not in parents:
-                edge(node, thing, "subClassOf", "implicit", None, (
+                self.edge(node, thing, "subClassOf", "implicit", None, (
                     f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . "
                     f"FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
                 ))
