@@ -14,7 +14,7 @@ Each measurement is a fresh process that first handles the small mixing ontology
 numpy's and scipy's OpenBLAS, which spin for a moment after they load and which the upload never uses,
 have gone idle), then the file --repeat times (3), and reports the median run; the peak memory (max
 RSS) is that process's own. The 535k-triple and 100k-class cases run once. On the goal's file (cdno-sized
-RDF/XML) project and baseline are measured in turn three times, and each side's median round is compared,
+RDF/XML) project and baseline are measured in turn five times, and each side's median round is compared,
 so that a change in the machine's speed during the run (other work on it) weighs on both alike.
 
 The 100k-class case (generated, served as Turtle): the upload through the Flask test client
@@ -56,7 +56,7 @@ CDNO_RDF = "synthetic cdno-sized (RDF/XML)"
 BIG = "synthetic 50k classes (RDF/XML)"
 HUGE_CLASSES = 100_000
 NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
-GOAL_ROUNDS = 3  # rounds of project and baseline in turn on the goal's file
+GOAL_ROUNDS = 5  # rounds of project and baseline in turn on the goal's file (the machine's speed drifts)
 
 
 def run_project(path: Path) -> dict:
