@@ -1337,12 +1337,14 @@ class _LineReader:
             self._other_rows(terms, s, o, s_first, o_first, used, imports, p)
             s, o, pid, o_first = s[used], o[used], pid[used], o_first[used]
         literal = o_first == _LITERAL
+        earlier = len(self._known)  # the batches numbered before this one
         s_ids, o_ids, numbered = self._number(terms, s, o, literal)
         if unchecked is not None:
             unchecked[numbered] = False  # checked as they were numbered
             unused_iris = terms.filter(pa.array(unchecked))
-            if len(unused_iris) and len(self._known) > 1:  # those earlier batches numbered are not checked again
-                unused_iris = unused_iris.filter(pc.invert(pc.is_in(unused_iris, pa.concat_arrays(self._known[:-1]))))
+            if len(unused_iris) and earlier:  # those earlier batches numbered are not checked again
+                known = pa.concat_arrays(self._known[:earlier])
+                unused_iris = unused_iris.filter(pc.invert(pc.is_in(unused_iris, known)))
             _check_iris(t[1:-2].decode() for t in unused_iris.to_pylist())
         self._rows.append((s_ids, pid, o_ids))
         self.rows += len(s_ids)
