@@ -373,23 +373,29 @@ class _Builder:
         s_col, p_col, o_col, blank = index.s, index.p, index.o, index.blank
         named_s = ~blank[s_col]
 
-        def rows(mask):
-            return zip(s_col[mask].tolist(), o_col[mask].tolist(), strict=True)
+        # The rows as typed lists read by index: compiled, that is a C loop over each list, where a zip (with strict=,
+        # or over untyped values) steps through Python's iterators and makes a tuple a row.
+        def rows(mask) -> tuple[list[int], list[int]]:
+            return s_col[mask].tolist(), o_col[mask].tolist()
 
         # The keys and names as object arrays, so that numpy, not the loops, picks each row's strings.
         key_array = np.fromiter(keys, dtype=object, count=len(keys))
         name_array = np.fromiter(names, dtype=object, count=len(names))
 
-        def key_rows(mask):
-            return zip(key_array[s_col[mask]].tolist(), key_array[o_col[mask]].tolist(), strict=True)
+        def key_rows(mask) -> tuple[list[str], list]:
+            return key_array[s_col[mask]].tolist(), key_array[o_col[mask]].tolist()
 
         # a blank node's rdf:type (owl:Restriction, owl:Class) is never read: a quarter of these rows, left out
         expression = np.isin(p_col, [ids[p] for p in EXPRESSION_PREDICATES if p != TYPE]) & ~named_s
         blanks = self.blank
-        last, props = None, {}
+        last: str | None = None
+        props: dict[str, list] = {}
         # the rows are sorted by subject, so that each blank node's come together: its dict is made once, at its first
-        for s, p, o in zip(key_array[s_col[expression]].tolist(), name_array[p_col[expression]].tolist(),
-                           key_array[o_col[expression]].tolist(), strict=True):
+        subjects: list[str] = key_array[s_col[expression]].tolist()
+        predicates: list[str] = name_array[p_col[expression]].tolist()
+        objects: list = key_array[o_col[expression]].tolist()
+        for i in range(len(subjects)):
+            s, p, o = subjects[i], predicates[i], objects[i]
             if s != last:
                 last = s
                 blanks[s] = props = {p: [o]}
@@ -405,7 +411,9 @@ class _Builder:
         self._index_shapes(key_array, rows_s, rows_p, rows_o, ids, blank, named)
         self._index_lists(key_array, rows_s, rows_p, rows_o, ids, blank)
         types = self.types
-        for s, o in key_rows((p_col == ids[TYPE]) & named_s & ~blank[o_col]):
+        ss, obs = key_rows((p_col == ids[TYPE]) & named_s & ~blank[o_col])
+        for i in range(len(ss)):
+            s, o = ss[i], obs[i]
             if type(o) is str:
                 known = types.get(s)
                 if known is None:
@@ -414,21 +422,26 @@ class _Builder:
                     known.add(o)
                 if o == _ONTOLOGY:
                     self.ontology_iris.append(s)
-        self.sub = list(key_rows((p_col == ids[SUBCLASS]) & named_s))
-        self.eq = list(key_rows((p_col == ids[EQUIVALENT]) & named_s))
+        ss, obs = key_rows((p_col == ids[SUBCLASS]) & named_s)
+        self.sub = [(ss[i], obs[i]) for i in range(len(ss))]
+        ss, obs = key_rows((p_col == ids[EQUIVALENT]) & named_s)
+        self.eq = [(ss[i], obs[i]) for i in range(len(ss))]
         literal = ~named & ~blank  # every other term is a literal
         literal_o = literal[o_col] & named_s
         for pred, pool in ((LABEL, self.labels), (PREF_LABEL, self.pref)):
-            for s, o in key_rows((p_col == ids[pred]) & literal_o):
-                pool[s].append(o)
+            ss, obs = key_rows((p_col == ids[pred]) & literal_o)
+            for i in range(len(ss)):
+                pool[ss[i]].append(obs[i])
         # as the one loop over the triples had it: the last rdfs:comment, else the first definition
         comments = self.comments
-        for s_id, o_id in rows((p_col == ids[IAO_DEFINITION]) & literal_o):
-            comments.setdefault(terms[s_id], terms[o_id].value)
-        for s_id, o_id in rows((p_col == ids[COMMENT]) & literal_o):
-            comments[terms[s_id]] = terms[o_id].value
-        self.subprops = [(terms[s_id], terms[o_id]) for s_id, o_id in rows((p_col == ids[SUBPROPERTY]) & named_s
-                                                                           & ~blank[o_col] & ~literal[o_col])]
+        si, oi = rows((p_col == ids[IAO_DEFINITION]) & literal_o)
+        for i in range(len(si)):
+            comments.setdefault(terms[si[i]], terms[oi[i]].value)
+        si, oi = rows((p_col == ids[COMMENT]) & literal_o)
+        for i in range(len(si)):
+            comments[terms[si[i]]] = terms[oi[i]].value
+        si, oi = rows((p_col == ids[SUBPROPERTY]) & named_s & ~blank[o_col] & ~literal[o_col])
+        self.subprops = [(terms[si[i]], terms[oi[i]]) for i in range(len(si))]
         self.count = index.triples
 
     def _index_shapes(self, key_array, s, p, o, ids, blank, named) -> None:
