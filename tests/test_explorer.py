@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import orjson
 import pytest
 
@@ -80,6 +83,35 @@ def test_forget_drops_everything_of_an_ontology(store):
     explorer.forget(gone.id)
     assert not explorer.holds(gone.id) and explorer.holds(keep.id)
     assert not any(key.startswith(gone.id) for key in store._cache.keys())
+
+
+def test_what_is_forgotten_or_dropped_is_freed_at_once_without_a_collection(store):
+    # the cyclic collector is off: only what refers back to itself would outlive its last reference, and an
+    # upload's graph left to the collector is not collected for a long while (it joins the oldest generation)
+    ids = [store.add(generate(300, seed=s), filename=f"s{s}.owl").id for s in range(4)]
+    explorer = Explorer(store, max_bytes=6 << 20)
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        kept = []
+        for oid in ids:
+            explored = explorer.get(oid)
+            explored.graph_json()
+            assert explored.hierarchy.children()["items"]  # what tells the cache the entry grew
+            # what holds the graph (compiled, it takes no weak reference): the entry, its search index, its index
+            kept.append((oid, weakref.ref(explored), [weakref.ref(explored.index), weakref.ref(explored.hood)]))
+            del explored
+        held = {key[0] for key in explorer._cache.keys()}
+        dropped = [(ref, parts) for oid, ref, parts in kept if oid not in held]
+        assert dropped, "the budget has to drop some of them"
+        assert all(ref() is None and not any(part() for part in parts) for ref, parts in dropped)
+        last, ref, parts = kept[-1]
+        assert last in held and ref() is not None
+        explorer.forget(last)
+        assert ref() is None and not any(part() for part in parts)
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def test_a_worker_drops_what_another_worker_deleted(tmp_path):

@@ -67,7 +67,9 @@ class Explored:
     _details_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
     # expression and value node ids of the parts drawn -> the class each hangs from, for their details
     _owners: dict[str, str] = field(default_factory=dict, repr=False)
-    grown: Callable[[], None] | None = field(default=None, repr=False)  # called when it holds more than before
+    # called with this when it holds more than before: given it, not bound to it, so that nothing this refers to
+    # refers back, and dropping this frees it at once, without waiting for a collection of cycles
+    grown: Callable[[Explored], None] | None = field(default=None, repr=False)
     _weighed: int = field(default=0, repr=False)  # what nbytes was when the cache last weighed it
     _index_bytes: int | None = field(default=None, repr=False)  # the index's, counted once: it never changes
 
@@ -160,7 +162,7 @@ class Explored:
     def _grew(self, built: bool = False) -> None:
         """Tell the cache that holds this when a part was built, or it has grown much since it was weighed."""
         if self.grown is not None and (built or self.nbytes > self._weighed + max(_REWEIGH_BYTES, self._weighed // 8)):
-            self.grown()
+            self.grown(self)
 
     def weigh(self) -> int:
         """nbytes, noted as what the cache holds it at."""
@@ -255,7 +257,7 @@ class Explorer:
                     hood = Neighbourhood(index, whole=classes)
                     explored = Explored(None, ClassIndex(classes, index), PartQueryBuilder(hood, classes), hood, key,
                                         self._json)
-                explored.grown = partial(self._reweigh, key, explored)
+                explored.grown = partial(self._reweigh, key)
             return explored
         finally:
             if len(index) > _RELEASE_AFTER_TRIPLES:
