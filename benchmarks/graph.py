@@ -15,7 +15,9 @@ numpy's and scipy's OpenBLAS, which spin for a moment after they load and which 
 have gone idle), then the file --repeat times (3), and reports the median run; the peak memory (max
 RSS) is that process's own. The 535k-triple and 100k-class cases run once. On the goal's file (cdno-sized
 RDF/XML) project and baseline are measured in turn five times, and each side's median round is compared,
-so that a change in the machine's speed during the run (other work on it) weighs on both alike.
+so that a change in the machine's speed during the run (other work on it) weighs on both alike; in each round
+the project runs the file ten times as often as the baseline (30 runs against 3), so that each side's median
+run comes from about the same span of time.
 
 The 100k-class case (generated, served as Turtle): the upload through the Flask test client
 (POST /api/ontologies), then GET /graph without focus (the top of the hierarchy, partial) and with
@@ -57,6 +59,10 @@ BIG = "synthetic 50k classes (RDF/XML)"
 HUGE_CLASSES = 100_000
 NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
 GOAL_ROUNDS = 5  # rounds of project and baseline in turn on the goal's file (the machine's speed drifts)
+# On the goal's file the project runs ten times as often as the baseline, whose run takes about ten times as long:
+# each side's median run then comes from about the same span of time, so that a slow spell of the machine (a
+# few seconds of other work on it) weighs on both alike, not on all the few short runs of one side.
+GOAL_PROJECT_RUNS = 10
 
 
 def run_project(path: Path) -> dict:
@@ -386,8 +392,10 @@ def main(argv=None) -> int:
         repeat = 1 if name == BIG else args.repeat  # the big one: once each
         # the goal's case: project and baseline in turn, GOAL_ROUNDS times, so that a change in the machine's speed
         # (other work on it) during the run weighs on both alike; each side's median round is the one shown
-        pairs = [(measure("project", path, repeat), measure("baseline", baseline_path or path, repeat))
-                 for _ in range(GOAL_ROUNDS if name == CDNO_RDF else 1)]
+        goal = name == CDNO_RDF
+        pairs = [(measure("project", path, repeat * GOAL_PROJECT_RUNS if goal else repeat),
+                  measure("baseline", baseline_path or path, repeat))
+                 for _ in range(GOAL_ROUNDS if goal else 1)]
         if name == CDNO_RDF:
             rounds = pairs
         project, baseline = (_median_round([pair[side] for pair in pairs]) for side in (0, 1))
@@ -408,7 +416,8 @@ def main(argv=None) -> int:
     # table: py-horned-owl's reading of it alone takes longer than a tenth of the baseline.
     p, b = results[CDNO_RDF]
     if all("cpu_s" in r for pair in rounds for r in pair):
-        print(f"\n{CDNO_RDF}, {len(rounds)} rounds of project then baseline (CPU s): " + ", ".join(
+        print(f"\n{CDNO_RDF}, {len(rounds)} rounds of project then baseline, the median of "
+              f"{len(rounds[0][0]['runs_s'])} and {len(rounds[0][1]['runs_s'])} runs (CPU s): " + ", ".join(
             f"{pp['cpu_s']:.3f} / {bb['cpu_s']:.3f} = {bb['cpu_s'] / pp['cpu_s']:.1f}x" for pp, bb in rounds))
     if "cpu_s" in p and "cpu_s" in b:
         goals = [(f"{CDNO_RDF}: upload + whole graph at least 10x faster than the rdflib way "
