@@ -62,7 +62,7 @@ GOAL_ROUNDS = 5  # rounds of project and baseline in turn on the goal's file (th
 # On the goal's file the project runs ten times as often as the baseline, whose run takes about ten times as long:
 # each side's median run then comes from about the same span of time, so that a slow spell of the machine (a
 # few seconds of other work on it) weighs on both alike, not on all the few short runs of one side.
-GOAL_PROJECT_RUNS = 10
+GOAL_PROJECT_TIMES = 10
 
 
 def run_project(path: Path) -> dict:
@@ -393,7 +393,7 @@ def main(argv=None) -> int:
         # the goal's case: project and baseline in turn, GOAL_ROUNDS times, so that a change in the machine's speed
         # (other work on it) during the run weighs on both alike; each side's median round is the one shown
         goal = name == CDNO_RDF
-        pairs = [(measure("project", path, repeat * GOAL_PROJECT_RUNS if goal else repeat),
+        pairs = [(measure("project", path, repeat * GOAL_PROJECT_TIMES if goal else repeat),
                   measure("baseline", baseline_path or path, repeat))
                  for _ in range(GOAL_ROUNDS if goal else 1)]
         if name == CDNO_RDF:

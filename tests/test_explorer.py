@@ -104,11 +104,11 @@ def test_what_is_forgotten_or_dropped_is_freed_at_once_without_a_collection(stor
         held = {key[0] for key in explorer._cache.keys()}
         dropped = [(ref, parts) for oid, ref, parts in kept if oid not in held]
         assert dropped, "the budget has to drop some of them"
-        assert all(ref() is None and not any(part() for part in parts) for ref, parts in dropped)
+        assert all(ref() is None and all(part() is None for part in parts) for ref, parts in dropped)
         last, ref, parts = kept[-1]
         assert last in held and ref() is not None
         explorer.forget(last)
-        assert ref() is None and not any(part() for part in parts)
+        assert ref() is None and all(part() is None for part in parts)
     finally:
         if enabled:
             gc.enable()
