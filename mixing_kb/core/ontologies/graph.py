@@ -121,7 +121,6 @@ _NONE = (None,)
 _SHAPES = {pred: (rank, shape) for rank, (pred, shape) in enumerate(
     [(pred, (pred, op, None, None)) for pred, op in _OPERATOR_ITEMS]
     + [(pred, (None, None, pred, word)) for pred, word in _RESTRICTION_ITEMS])}
-_RESTRICTION_TEXT = "({} {} {})".format  # (property word filler), as render writes a restriction
 _LIST_STEPS, _FEW_LISTS = 64, 16  # the walk of all the lists at once stops after 64 cells, or with 16 lists left
 _NO_RANK, _NO_SHAPE = len(_SHAPES), (None, None, None, None)
 _SHAPE_BY_RANK = [shape for _, shape in sorted(_SHAPES.values())]
@@ -473,9 +472,15 @@ class _Builder:
         texts = np.fromiter((_local(t) if type(t) is str else str(t) for t in key_array[named_terms].tolist()),
                             dtype=object, count=len(named_terms))[at]
         words = np.array([shape[3] for shape in _SHAPE_BY_RANK] + [None], dtype=object)
-        self._canon.update(zip(key_array[which].tolist(), map(
-            _RESTRICTION_TEXT, texts[:len(which)].tolist(), words[ranks[which]].tolist(), texts[len(which):].tolist()),
-            strict=True))
+        # an f-string a restriction, read by index from typed lists: compiled, a C loop, where map and str.format
+        # parse the format and go through Python's iterators each time
+        owners: list[str] = key_array[which].tolist()
+        props: list[str] = texts[:len(which)].tolist()
+        kinds: list[str] = words[ranks[which]].tolist()
+        fillers: list[str] = texts[len(which):].tolist()
+        canon = self._canon
+        for i in range(len(owners)):
+            canon[owners[i]] = f"({props[i]} {kinds[i]} {fillers[i]})"
 
     def _index_lists(self, key_array, s, p, o, ids, blank) -> None:
         """The members of the RDF lists of intersections, unions and enumerations, as list_items finds them, walked
@@ -667,7 +672,7 @@ class _Builder:
             return f"({prop_text} {word} {value}" + tail
         if word == "Self":
             return f"({prop_text} Self)"
-        return _RESTRICTION_TEXT(prop_text, word, value)
+        return f"({prop_text} {word} {value})"
 
     def list_items(self, head) -> list:
         """The members of an RDF list; the same list (never changed by callers) for the same head."""
@@ -828,7 +833,7 @@ class _Builder:
             target = self.value_node(f"{owner.id}\x1f{via}\x1f{text}", prop, value)
         # the id from what the statement is (its text names its filler and numbers; the property, the predicate and
         # the filler's joint tell apart what the text does not), and the restriction's variable from the id
-        eid = self._edge_id(owner.id, label, target.id, "restriction", via, (text, prop, pred, on_what))
+        eid = self._edge_id((owner.id, label, target.id, "restriction", via, text, prop, pred, on_what))
         # Reached as the filler of another restriction, this restriction is the owner's own node.
         if via == "filler":
             rvar = owner.var
@@ -899,7 +904,7 @@ class _Builder:
     ) -> None:
         sid, tid = source.id, target.id
         if eid is None:
-            eid = self._edge_id(sid, label, tid, kind, via)
+            eid = self._edge_id((sid, label, tid, kind, via or ""))
         edge_ids = self.edge_ids
         if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
@@ -907,10 +912,11 @@ class _Builder:
         self.g.edges.append(Edge(eid, sid, tid, label, kind, via, pattern))
 
     @staticmethod
-    def _edge_id(sid: str, label: str, tid: str, kind: str, via: str | None, extra: tuple[str, ...] = ()) -> str:
-        """An edge's id: the 8-byte blake2b of what tells it from others; its SPARQL pattern follows from that."""
+    def _edge_id(parts: tuple[str, ...]) -> str:
+        """An edge's id: the 8-byte blake2b of what tells it from others (its ends, label, kind, how it is reached, and
+        for a restriction more), joined; its SPARQL pattern follows from that."""
         hasher = _new_hasher()  # _digest, inlined: this runs once per edge
-        hasher.update("\x1f".join((sid, label, tid, kind, via or "", *extra)).encode())
+        hasher.update("\x1f".join(parts).encode())
         return "e:" + hasher.hexdigest()
 
     # ------------------------------------------------------------------ the whole graph
