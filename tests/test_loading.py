@@ -474,6 +474,23 @@ def test_any_damage_to_a_file_gives_triples_or_a_clear_refusal(fmt, a, b, junk):
         assert loaded.format in FORMATS and loaded.triples
 
 
+def test_blank_node_labels_that_n_triples_cannot_hold_are_renamed_so_the_stored_copy_reads_back():
+    # an rdf:nodeID may end in '.', a JSON-LD blank node id may be any string; N-Triples allows neither
+    rdfxml = (b'<?xml version="1.0"?><rdf:RDF xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" '
+              b'xmlns:p="http://x.org/p#"><rdf:Description rdf:about="http://x.org/a"><p:q rdf:nodeID="b."/>'
+              b'</rdf:Description><rdf:Description rdf:nodeID="b."><p:r>1</p:r></rdf:Description></rdf:RDF>')
+    jsonld = (b'[{"@id": "http://x.org/a", "http://x.org/p#q": [{"@id": "_:b:c"}]},'
+              b' {"@id": "_:b:c", "http://x.org/p#r": [{"@value": "1"}]}]')
+    for data, fmt in ((rdfxml, "rdfxml"), (jsonld, "jsonld")):
+        loaded = load_bytes(data)
+        assert loaded.format == fmt
+        triples = loaded.triples  # read back from the stored copy, N-Triples
+        assert len(triples) == 2
+        q = next(t for t in triples if t.predicate.value == "http://x.org/p#q")
+        r = next(t for t in triples if t.predicate.value == "http://x.org/p#r")
+        assert isinstance(q.object, ox.BlankNode) and q.object == r.subject, "still one blank node"
+
+
 @settings(max_examples=200, deadline=None)
 @given(st.binary(max_size=300) | st.text(max_size=300).map(str.encode))
 def test_any_bytes_give_triples_or_a_clear_refusal(data):

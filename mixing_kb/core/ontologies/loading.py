@@ -911,14 +911,18 @@ def _manchester_depth(data: bytes) -> int:
 # ---- parsing
 
 
-def _parse(fmt: str, data: bytes, lang_strings: bool = True, *, strict: bool = False) -> tuple[_Read, dict[str, str]]:
+def _parse(fmt: str, data: bytes, lang_strings: bool = True, *, strict: bool = False,
+           rename: bool = False) -> tuple[_Read, dict[str, str]]:
     """The triples and prefixes of the file read as fmt; OntologyParseError when it does not parse."""
     if fmt in _HORNED:
         return _parse_owl(fmt, data)
     if fmt == "jsonld" and _bracket_depth(data, b"{}[]", _STRINGS) > MAX_NESTING:
         raise _too_deep(fmt)
     lenient = fmt == "rdfxml" and not strict and _lenient_safe(data)
-    parser = ox.parse(input=data, format=_RDF_FORMATS[fmt], base_iri=BASE_IRI, lenient=lenient)
+    # a JSON-LD blank node id may be any string, and an rdf:nodeID one N-Triples cannot hold: given new labels,
+    # always for the one, and for the other when one is found
+    parser = ox.parse(input=data, format=_RDF_FORMATS[fmt], base_iri=BASE_IRI, lenient=lenient,
+                      rename_blank_nodes=rename or fmt == "jsonld")
     quads: Iterable = parser
     if fmt == "n3":  # N3 formulas are quoted, not asserted
         quads = (q.triple for q in parser if q.graph_name == ox.DefaultGraph())
@@ -926,9 +930,12 @@ def _parse(fmt: str, data: bytes, lang_strings: bool = True, *, strict: bool = F
         quads = (q.triple for q in parser)
     try:
         # parsed and written again as N-Triples by pyoxigraph in one go: the pass below reads lines, not objects
-        read = _read(_ntriples(quads), lang_strings=lang_strings, check_terms=lenient)
+        read = _read(_ntriples(quads), lang_strings=lang_strings, check_terms=lenient,
+                     blank_labels=fmt == "rdfxml" and not rename)
     except _UncheckedTerm:
-        return _parse(fmt, data, lang_strings, strict=True)  # which says where the file is wrong
+        return _parse(fmt, data, lang_strings, strict=True, rename=rename)  # which says where the file is wrong
+    except _BlankLabel:
+        return _parse(fmt, data, lang_strings, strict=strict, rename=True)
     except SyntaxError as exc:
         message = re.sub(r"\s*\(line \d+\)$", "", str(exc))
         if "LoadDocumentCallback" in message or "remote context" in message:
@@ -993,10 +1000,13 @@ def _parse_owl(fmt: str, data: bytes) -> tuple[_Read, dict[str, str]]:
     return read, prefixes
 
 
-def _read_translation(rdfxml: bytes, *, lenient: bool) -> _Read:
+def _read_translation(rdfxml: bytes, *, lenient: bool, rename: bool = False) -> _Read:
     """The one pass over py-horned-owl's RDF/XML translation of a file, parsed leniently (and checked) or not."""
-    quads = ox.parse(input=rdfxml, format=ox.RdfFormat.RDF_XML, lenient=lenient)
-    return _read(_ntriples(quads), lang_strings=True, check_terms=lenient)
+    quads = ox.parse(input=rdfxml, format=ox.RdfFormat.RDF_XML, lenient=lenient, rename_blank_nodes=rename)
+    try:
+        return _read(_ntriples(quads), lang_strings=True, check_terms=lenient, blank_labels=not rename)
+    except _BlankLabel:  # an anonymous individual's nodeID that ends in '.'
+        return _read_translation(rdfxml, lenient=lenient, rename=True)
 
 
 # py-horned-owl reads what follows this comment in a Manchester file as functional-syntax axioms
@@ -1142,21 +1152,23 @@ _SIMPLE_LITERAL = r'^"(?P<value>[^"\\]*)"(?:@(?P<language>[a-zA-Z]+(?:-[a-zA-Z0-
 _IRI, _IRI_END, _BLANK, _LITERAL, _SPACE, _DOT, _NEWLINE = (ord(c) for c in '<>_" .\n')
 
 
-def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True, check_terms: bool = False) -> _Read:
+def _read(ntriples: bytes, *, lang_strings: bool = False, keep: bool = True, check_terms: bool = False,
+          blank_labels: bool = False) -> _Read:
     """The one pass over a file's triples, as N-Triples: duplicates dropped, rdf:langString literals
     without a language made plain strings, the links between blank nodes kept for the nesting check,
     the ontology header read, and the triples the graph uses numbered into Columns; with check_terms,
-    the lines' shape and each distinct IRI and language tag checked (_UncheckedTerm when one is bad)."""
+    the lines' shape and each distinct IRI and language tag checked (_UncheckedTerm when one is bad); with
+    blank_labels, each blank node's label (_BlankLabel when one ends in '.', which no N-Triples label may)."""
     if lang_strings and _LANG_STRING_END in ntriples:
         # OWL API writes them; the RDF/XML parser lets them through, but N-Triples, Turtle and SPARQL
         # refuse them, so the stored copy could not be read back. A quote followed by this can only end a line.
         ntriples = ntriples.replace(_LANG_STRING_END, b'" .\n')
-    reader = _LineReader(keep=keep, check_terms=check_terms, dedupe=keep)
+    reader = _LineReader(keep=keep, check_terms=check_terms, dedupe=keep, blank_labels=blank_labels)
     reader.feed(ntriples)
     if reader.duplicates:  # most files have no duplicate
         kept = list(dict.fromkeys(ntriples.split(b"\n")[:-1]))
         ntriples = b"\n".join(kept) + b"\n" if kept else b""
-        reader = _LineReader(keep=keep, check_terms=check_terms)
+        reader = _LineReader(keep=keep, check_terms=check_terms, blank_labels=blank_labels)
         reader.feed(ntriples)
     columns = reader.columns()
     links = _Links(columns, reader.blank_ids, reader.links, reader.blank_terms() if reader.links else {})
@@ -1231,6 +1243,11 @@ class _UncheckedTerm(Exception):
     """A term of a lenient parse that is not valid: an IRI, a language tag, or a line it broke."""
 
 
+class _BlankLabel(Exception):
+    """A blank node's label that N-Triples cannot hold: an RDF/XML rdf:nodeID may end in '.', no N-Triples label
+    may, and pyoxigraph writes the label as it is, so the stored copy would not read back."""
+
+
 def _check_iris(iris: Iterable[str]) -> None:
     """Each IRI valid as pyoxigraph's strict parsers have it."""
     try:
@@ -1286,8 +1303,9 @@ class _LineReader:
     with Arrow and numpy rather than a Python step per line: each batch's terms coded once by Arrow's
     hash table, then every step on the integer codes."""
 
-    def __init__(self, *, keep: bool, check_terms: bool = False, dedupe: bool = False) -> None:
-        self.keep, self.check_terms, self.dedupe = keep, check_terms, dedupe
+    def __init__(self, *, keep: bool, check_terms: bool = False, dedupe: bool = False,
+                 blank_labels: bool = False) -> None:
+        self.keep, self.check_terms, self.dedupe, self.blank_labels = keep, check_terms, dedupe, blank_labels
         self.terms: list = []  # id -> IRI (str), Literal, or None for a blank node
         self.named: dict[str, int] = {}
         self.blank_ids: list[int] = []
@@ -1324,6 +1342,8 @@ class _LineReader:
                 self.duplicates = True
                 return
         first = _first_bytes(terms)
+        if self.blank_labels and ((first == _BLANK) & (_first_bytes(terms, last=2) == _DOT)).any():
+            raise _BlankLabel
         predicates = np.flatnonzero(np.bincount(p, minlength=len(terms)))
         names = terms.take(pa.array(predicates)).to_pylist()
         pid_of = np.full(len(terms), -1, dtype=np.int16)
