@@ -1257,12 +1257,11 @@ def _check_iris(iris: Iterable[str]) -> None:
         raise _UncheckedTerm from None
 
 
-def _check_terms(terms: pa.Array, first: np.ndarray, names: list[bytes], s: np.ndarray, o: np.ndarray,
+def _check_terms(terms: pa.Array, first: np.ndarray, last: np.ndarray, names: list[bytes], s: np.ndarray, o: np.ndarray,
                  s_first: np.ndarray, o_first: np.ndarray, used: np.ndarray) -> np.ndarray:
     """What the numbering of a lenient parse's lines does not check: that each line is an IRI or a blank node,
     an IRI and a term; its predicates; every literal's language tag or datatype. The codes (in terms) of the
     IRIs of the rows the graph does not use are left to check."""
-    last = _first_bytes(terms, last=2)  # the byte before the space that follows each term
     iri_s, iri_o, literal = s_first == _IRI, o_first == _IRI, o_first == _LITERAL
     if not ((iri_s | (s_first == _BLANK)).all() and (iri_o | literal | (o_first == _BLANK)).all()
             and (last[s[iri_s]] == _IRI_END).all() and (last[o[iri_o]] == _IRI_END).all()
@@ -1342,7 +1341,8 @@ class _LineReader:
                 self.duplicates = True
                 return
         first = _first_bytes(terms)
-        if self.blank_labels and ((first == _BLANK) & (_first_bytes(terms, last=2) == _DOT)).any():
+        last = _first_bytes(terms, last=2)  # the byte before the space after each term: both checks read it
+        if self.blank_labels and ((first == _BLANK) & (last == _DOT)).any():
             raise _BlankLabel
         predicates = np.flatnonzero(np.bincount(p, minlength=len(terms)))
         names = terms.take(pa.array(predicates)).to_pylist()
@@ -1351,7 +1351,7 @@ class _LineReader:
         pid = pid_of[p]
         used = pid >= 0
         s_first, o_first = first[s], first[o]
-        unchecked = _check_terms(terms, first, names, s, o, s_first, o_first, used) if self.check_terms else None
+        unchecked = _check_terms(terms, first, last, names, s, o, s_first, o_first, used) if self.check_terms else None
         if not used.all():
             imports = int(predicates[names.index(_IMPORTS_TERM)]) if _IMPORTS_TERM in names else -1
             self._other_rows(terms, s, o, s_first, o_first, used, imports, p)
