@@ -9,37 +9,45 @@ import re
 from collections import defaultdict
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Final
 
 import pyoxigraph as ox
 from mypy_extensions import mypyc_attr
 
 from ..compiled import check_fresh
 from ..models import VIEWS
-from ..namespaces import DUL, MIX, OWL, RDF, RDFS, SKOS, SOMA, XSD
-from ..namespaces import local_name as _local
+from ..namespaces import DUL, MIX, OWL, RDF, RDFS, SKOS, SOMA, XSD, local_name
 
 check_fresh(__file__)  # built by setup.py with mypyc: never one older than this file
 
 __all__ = ["OntologyGraph", "build_graph", "Edge", "Node", "VIEWS"]
 
-IAO_DEFINITION = "http://purl.obolibrary.org/obo/IAO_0000115"
+# The module's names are Final: compiled, each is then a C variable, where any other is looked up in the module's
+# dict at every use.
+IAO_DEFINITION: Final = "http://purl.obolibrary.org/obo/IAO_0000115"
 
-TYPE, FIRST, REST, NIL = RDF + "type", RDF + "first", RDF + "rest", RDF + "nil"
-SUBCLASS, LABEL, COMMENT = RDFS + "subClassOf", RDFS + "label", RDFS + "comment"
-EQUIVALENT = OWL + "equivalentClass"
-THING, NOTHING = OWL + "Thing", OWL + "Nothing"
-PREF_LABEL = SKOS + "prefLabel"
-DATATYPE_PREFIXES = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
-SUBPROPERTY = RDFS + "subPropertyOf"
-_ONTOLOGY = OWL + "Ontology"
-CLASS_TYPES = {OWL + "Class", RDFS + "Class"}
-PROPERTY_TYPES = {
+TYPE: Final[str] = RDF + "type"
+FIRST: Final[str] = RDF + "first"
+REST: Final[str] = RDF + "rest"
+NIL: Final[str] = RDF + "nil"
+SUBCLASS: Final[str] = RDFS + "subClassOf"
+LABEL: Final[str] = RDFS + "label"
+COMMENT: Final[str] = RDFS + "comment"
+EQUIVALENT: Final[str] = OWL + "equivalentClass"
+THING: Final[str] = OWL + "Thing"
+NOTHING: Final[str] = OWL + "Nothing"
+PREF_LABEL: Final[str] = SKOS + "prefLabel"
+DATATYPE_PREFIXES: Final[tuple[str, ...]] = (XSD, RDFS + "Literal", RDF + "PlainLiteral", RDF + "langString")
+SUBPROPERTY: Final[str] = RDFS + "subPropertyOf"
+_ONTOLOGY: Final[str] = OWL + "Ontology"
+CLASS_TYPES: Final[set[str]] = {OWL + "Class", RDFS + "Class"}
+PROPERTY_TYPES: Final[dict[str, str]] = {
     OWL + "ObjectProperty": "object property",
     OWL + "DatatypeProperty": "data property",
     OWL + "AnnotationProperty": "annotation property",
     RDF + "Property": "property",
 }
-RESTRICTION_KINDS = {
+RESTRICTION_KINDS: Final[dict[str, str]] = {
     OWL + "someValuesFrom": "some",
     OWL + "allValuesFrom": "only",
     OWL + "hasValue": "value",
@@ -51,20 +59,22 @@ RESTRICTION_KINDS = {
     OWL + "maxQualifiedCardinality": "max",
     OWL + "qualifiedCardinality": "exactly",
 }
-OPERATORS = {OWL + "intersectionOf": "AND", OWL + "unionOf": "OR", OWL + "complementOf": "NOT", OWL + "oneOf": "ONE OF"}
-OPERATOR_SPARQL = {"AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl:complementOf", "ONE OF": "owl:oneOf"}
+OPERATORS: Final[dict[str, str]] = {
+    OWL + "intersectionOf": "AND", OWL + "unionOf": "OR", OWL + "complementOf": "NOT", OWL + "oneOf": "ONE OF"}
+OPERATOR_SPARQL: Final[dict[str, str]] = {
+    "AND": "owl:intersectionOf", "OR": "owl:unionOf", "NOT": "owl:complementOf", "ONE OF": "owl:oneOf"}
 # Only these predicates of blank nodes matter for class expressions; the rest is skipped.
-EXPRESSION_PREDICATES = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
-                         *RESTRICTION_KINDS, *OPERATORS}
-_RELEVANT = frozenset(
+EXPRESSION_PREDICATES: Final[set[str]] = {TYPE, FIRST, REST, OWL + "onProperty", OWL + "onClass", OWL + "onDataRange",
+                                          *RESTRICTION_KINDS, *OPERATORS}
+_RELEVANT: Final[frozenset[str]] = frozenset(
     EXPRESSION_PREDICATES | {SUBCLASS, EQUIVALENT, LABEL, PREF_LABEL, COMMENT, IAO_DEFINITION, SUBPROPERTY}
 )
 
-PREFIXES = f"PREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX owl: <{OWL}>\n"
+PREFIXES: Final[str] = f"PREFIX rdf: <{RDF}>\nPREFIX rdfs: <{RDFS}>\nPREFIX owl: <{OWL}>\n"
 
 # Colour groups of the bundled mixing ontology, by the root its classes descend from.
-MIXING_IRI = MIX.rstrip("#")
-MIXING_GROUPS = [
+MIXING_IRI: Final[str] = MIX.rstrip("#")
+MIXING_GROUPS: Final[list[tuple[str, str, str]]] = [
     (MIX + "LiquidIngredient", "liquid", "Liquid ingredients"),
     (MIX + "SemiLiquidIngredient", "semiliquid", "Semi-liquid ingredients"),
     (MIX + "PowderIngredient", "powder", "Powder ingredients"),
@@ -77,7 +87,7 @@ MIXING_GROUPS = [
     (SOMA + "DesignedTool", "tool", "Tools"),
     (MIX + "Motion", "motion", "Motions"),
 ]
-SPECIAL_GROUPS = {
+SPECIAL_GROUPS: Final[dict[str, str]] = {
     "thing": "owl:Thing, the root",
     "expression": "Class expressions (AND, OR, NOT, ONE OF)",
     "value": "Values and datatypes in restrictions",
@@ -85,10 +95,10 @@ SPECIAL_GROUPS = {
     "property": "Properties",
     "other": "Other classes",
 }
-MAX_GENERIC_GROUPS = 12
+MAX_GENERIC_GROUPS: Final = 12
 # The labels of upper-ontology classes that OBO files refer to as roots without importing their labels.
-_OBO = "http://purl.obolibrary.org/obo/"
-UPPER_LABELS = {_OBO + k: v for k, v in {
+_OBO: Final = "http://purl.obolibrary.org/obo/"
+UPPER_LABELS: Final[dict[str, str]] = {_OBO + k: v for k, v in {
     "BFO_0000001": "entity", "BFO_0000002": "continuant", "BFO_0000003": "occurrent",
     "BFO_0000004": "independent continuant", "BFO_0000006": "spatial region", "BFO_0000008": "temporal region",
     "BFO_0000015": "process", "BFO_0000016": "disposition", "BFO_0000017": "realizable entity",
@@ -102,36 +112,51 @@ UPPER_LABELS = {_OBO + k: v for k, v in {
     "UBERON_0001062": "anatomical entity", "PATO_0000001": "quality", "IAO_0000030": "information content entity",
     "ENVO_01000254": "environmental system", "OBI_0000011": "planned process", "UO_0000000": "unit",
 }.items()}
-MAX_LABEL = 60  # characters of a nested restriction's text shown on its node; the title has all of it
+MAX_LABEL: Final = 60  # characters of a nested restriction's text shown on its node; the title has all of it
 
 
-_OPAQUE = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
+_OPAQUE: Final = re.compile(r"^[A-Za-z]+[_:]?\d{4,}$")
 
 
-ON_PROPERTY, ON_CLASS, ON_DATA_RANGE = OWL + "onProperty", OWL + "onClass", OWL + "onDataRange"
-DATATYPE_PROPERTY, RDFS_LITERAL = OWL + "DatatypeProperty", RDFS + "Literal"
+ON_PROPERTY: Final[str] = OWL + "onProperty"
+ON_CLASS: Final[str] = OWL + "onClass"
+ON_DATA_RANGE: Final[str] = OWL + "onDataRange"
+DATATYPE_PROPERTY: Final[str] = OWL + "DatatypeProperty"
+RDFS_LITERAL: Final[str] = RDFS + "Literal"
 # The tables' items as tuples and the restriction predicates' qnames, built once rather than per expression.
-_OPERATOR_ITEMS = tuple(OPERATORS.items())
-_RESTRICTION_ITEMS = tuple(RESTRICTION_KINDS.items())
-_QNAMES = {pred: "owl:" + pred[len(OWL):] for pred in RESTRICTION_KINDS}
-_CARDINALITIES = frozenset(("min", "max", "exactly"))
-_NO_PROPS: dict[str, list] = {}  # the properties of a blank node that has none; never written to
-_NONE = (None,)
+_OPERATOR_ITEMS: Final[tuple[tuple[str, str], ...]] = tuple(OPERATORS.items())
+_RESTRICTION_ITEMS: Final[tuple[tuple[str, str], ...]] = tuple(RESTRICTION_KINDS.items())
+_QNAMES: Final[dict[str, str]] = {pred: "owl:" + pred[len(OWL):] for pred in RESTRICTION_KINDS}
+_CARDINALITIES: Final[frozenset[str]] = frozenset(("min", "max", "exactly"))
+_NO_PROPS: Final[dict[str, list]] = {}  # the properties of a blank node that has none; never written to
+_NONE: Final[tuple[None]] = (None,)
 # Each operator and restriction predicate's rank (its table's order, operators first) and the shape it gives.
-_SHAPES = {pred: (rank, shape) for rank, (pred, shape) in enumerate(
+_SHAPES: Final[dict[str, tuple[int, tuple]]] = {pred: (rank, shape) for rank, (pred, shape) in enumerate(
     [(pred, (pred, op, None, None)) for pred, op in _OPERATOR_ITEMS]
     + [(pred, (None, None, pred, word)) for pred, word in _RESTRICTION_ITEMS])}
-_LIST_STEPS, _FEW_LISTS = 64, 16  # the walk of all the lists at once stops after 64 cells, or with 16 lists left
-_NO_RANK, _NO_SHAPE = len(_SHAPES), (None, None, None, None)
-_SHAPE_BY_RANK = [shape for _, shape in sorted(_SHAPES.values())]
-_ARROWS = frozenset(("subClassOf", "implicit", "equivalentClass"))  # the kinds of edge drawn with an arrow
+# the walk of all the lists at once stops after 64 cells, or with 16 lists left
+_LIST_STEPS: Final = 64
+_FEW_LISTS: Final = 16
+_NO_RANK: Final[int] = len(_SHAPES)
+_NO_SHAPE: Final[tuple[None, None, None, None]] = (None, None, None, None)
+_SHAPE_BY_RANK: Final[list[tuple]] = [shape for _, shape in sorted(_SHAPES.values())]
+# the kinds of edge drawn with an arrow
+_ARROWS: Final[frozenset[str]] = frozenset(("subClassOf", "implicit", "equivalentClass"))
 # How an expression is reached (via), as the SPARQL path from its owner to it.
-_VIA_SPARQL = {"subClassOf": "rdfs:subClassOf", "equivalentClass": "owl:equivalentClass", "NOT": "owl:complementOf",
-               **{op: f"{sparql}/rdf:rest*/rdf:first" for op, sparql in OPERATOR_SPARQL.items() if op != "NOT"}}
+_VIA_SPARQL: Final[dict[str, str]] = {
+    "subClassOf": "rdfs:subClassOf", "equivalentClass": "owl:equivalentClass", "NOT": "owl:complementOf",
+    **{op: f"{sparql}/rdf:rest*/rdf:first" for op, sparql in OPERATOR_SPARQL.items() if op != "NOT"}}
 
+
+# pyoxigraph's term types and the memoised local name, as C variables too (through the module, each use is two
+# lookups)
+_LITERAL: Final = ox.Literal
+_NAMED_NODE: Final = ox.NamedNode
+_BLANK_NODE: Final = ox.BlankNode
+_local: Final = local_name
 
 # Copying a ready hasher is faster than making one: blake2b's constructor parses its parameters each time.
-_new_hasher = hashlib.blake2b(digest_size=8).copy
+_new_hasher: Final = hashlib.blake2b(digest_size=8).copy
 
 
 def _digest(text: str) -> str:
@@ -294,15 +319,15 @@ class _Builder:
     @staticmethod
     def _key(term) -> object:
         kind = type(term)
-        if kind is ox.NamedNode:
+        if kind is _NAMED_NODE:
             return term.value
-        if kind is ox.BlankNode:
+        if kind is _BLANK_NODE:
             return "_:" + term.value
         return term  # a Literal (or a quoted triple), kept as is
 
     def _index(self, triples) -> None:
         # The hot loop: locals and plain dicts, because it runs once per triple.
-        named, blank, literal = ox.NamedNode, ox.BlankNode, ox.Literal
+        named, blank, literal = _NAMED_NODE, _BLANK_NODE, _LITERAL
         types, blanks, labels, prefs, comments = self.types, self.blank, self.labels, self.pref, self.comments
         sub_append, eq_append, subprop_append = self.sub.append, self.eq.append, self.subprops.append
         expression_predicates = EXPRESSION_PREDICATES
@@ -597,7 +622,7 @@ class _Builder:
         return node
 
     def value_node(self, owner: str, prop: str, value) -> Node:
-        if isinstance(value, ox.Literal):
+        if isinstance(value, _LITERAL):
             nid = "v:" + _hash(owner, prop, str(value))
             dt = value.datatype.value if value.datatype else None
             title = f"{value.value}" + (f"\n{dt}" if dt else "") + (f"\n@{value.language}" if value.language else "")
@@ -803,7 +828,7 @@ class _Builder:
         on_what = ""  # how a cardinality's filler is joined: owl:onClass or owl:onDataRange
         if word in _CARDINALITIES:
             data = data or ON_DATA_RANGE in b
-            literal = isinstance(value, ox.Literal)
+            literal = isinstance(value, _LITERAL)
             label = f"{prop_label} {word} {value.value if literal else value}"
             on = (b.get(ON_CLASS) or b.get(ON_DATA_RANGE) or _NONE)[0]
             if on is None:
@@ -843,12 +868,12 @@ class _Builder:
             rvar = "?r_" + eid[2:10]
             pattern = (self._membership(owner, via, rvar), rvar + on_property)
         if word in _CARDINALITIES:
-            if isinstance(value, ox.Literal):
+            if isinstance(value, _LITERAL):
                 pattern += (f"{rvar} {qname} {value} .",)
             if on_what:
                 pattern += (f"{rvar} {on_what} {target.var} .",)
         elif word == "Self":
-            if isinstance(value, ox.Literal):
+            if isinstance(value, _LITERAL):
                 pattern += (f"{rvar} owl:hasSelf {value} .",)
         else:
             pattern += (f"{rvar} {qname} {target.var} .",)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from itertools import chain
+from typing import Final
 
 import numpy as np
 
@@ -14,9 +15,9 @@ from .graph import THING, OntologyGraph
 
 __all__ = ["radial_layout", "focus_layout"]
 
-RING = 220.0  # distance between depth rings, in vis-network's pixels at zoom 1
-LEAF_GAP = 46.0  # arc length given to each leaf on the outer ring
-SATELLITE = 90.0  # distance of an expression or value from its owner
+RING: Final = 220.0  # distance between depth rings, in vis-network's pixels at zoom 1
+LEAF_GAP: Final = 46.0  # arc length given to each leaf on the outer ring
+SATELLITE: Final = 90.0  # distance of an expression or value from its owner
 
 
 def radial_layout(graph: OntologyGraph) -> dict[str, tuple[float, float]]:
@@ -83,15 +84,15 @@ def radial_layout(graph: OntologyGraph) -> dict[str, tuple[float, float]]:
 
     pos: dict[str, tuple[float, float]] = {THING: (0.0, 0.0)}
     start: dict[str, float] = {THING: 0.0}
-    cos, sin, pi = math.cos, math.sin, math.pi
     for node_id in order:
         begin = start.get(node_id, 0.0)
         for child in below[node_id]:
             start[child] = begin
-            span = leaves[child] / total * 2 * pi
+            span = leaves[child] / total * 2 * math.pi
             angle = begin + span / 2
             r = depth[child] * ring
-            pos[child] = (r * cos(angle), r * sin(angle))
+            # math's functions called as such: compiled, each is then a C call on an unboxed float
+            pos[child] = (r * math.cos(angle), r * math.sin(angle))
             begin += span
 
     # Satellites (expressions, values, datatypes, individuals) next to their first owner: six to a ring, Thing's own in
@@ -109,9 +110,9 @@ def _rounded(pos: dict[str, tuple[float, float]]) -> dict[str, tuple[float, floa
     return dict(zip(pos, map(tuple, xy), strict=True))
 
 
-ROW = 160.0  # vertical distance between the rows of a neighbourhood
-GAP = 150.0  # horizontal distance between the classes of one row
-PER_ROW = 8  # classes in one row before the next row starts, so that a hub's children stay on screen
+ROW: Final = 160.0  # vertical distance between the rows of a neighbourhood
+GAP: Final = 150.0  # horizontal distance between the classes of one row
+PER_ROW: Final = 8  # classes in one row before the next row starts, so that a hub's children stay on screen
 
 
 def focus_layout(graph: OntologyGraph, focus: str) -> dict[str, tuple[float, float]]:
@@ -184,7 +185,6 @@ def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]], *, pe
         if target in satellites:
             owner_of[target] = edge.source
     around: dict[str, int] = defaultdict(int)
-    cos, sin, atan2, pi = math.cos, math.sin, math.atan2, math.pi
     for _ in range(8):  # satellites of satellites, a few levels deep
         rest = []
         for node_id in pending:
@@ -197,11 +197,11 @@ def _satellites(graph: OntologyGraph, pos: dict[str, tuple[float, float]], *, pe
             k = around[owner]
             around[owner] = k + 1
             if around_centre and not (ox or oy):  # the focus's own: all around it
-                angle = k * 2 * pi / per_ring + pi / (2 * per_ring)
+                angle = k * 2 * math.pi / per_ring + math.pi / (2 * per_ring)
             else:  # away from the centre, fanned
-                angle = (atan2(oy, ox) if (ox or oy) else 0.0) + (k - 1.5) * 0.5
+                angle = (math.atan2(oy, ox) if (ox or oy) else 0.0) + (k - 1.5) * 0.5
             dist = SATELLITE * (1 + k // per_ring)
-            pos[node_id] = (ox + dist * cos(angle), oy + dist * sin(angle))
+            pos[node_id] = (ox + dist * math.cos(angle), oy + dist * math.sin(angle))
         pending = rest
         if not pending:
             break
