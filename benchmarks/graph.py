@@ -14,7 +14,7 @@ Each measurement is a fresh process that first handles the small mixing ontology
 numpy's and scipy's OpenBLAS, which spin for a moment after they load and which the upload never uses,
 have gone idle), then the file --repeat times (3), and reports the median run; the peak memory (max
 RSS) is that process's own. The 535k-triple and 100k-class cases run once. On the goal's file (cdno-sized
-RDF/XML) project and baseline are measured in turn five times, and each side's median round is compared,
+RDF/XML) project and baseline are measured in turn nine times, and each side's median round is compared,
 so that a change in the machine's speed during the run (other work on it) weighs on both alike; in each round
 the project runs the file ten times as often as the baseline (30 runs against 3), so that each side's median
 run comes from about the same span of time.
@@ -58,7 +58,9 @@ CDNO_RDF = "synthetic cdno-sized (RDF/XML)"
 BIG = "synthetic 50k classes (RDF/XML)"
 HUGE_CLASSES = 100_000
 NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
-GOAL_ROUNDS = 5  # rounds of project and baseline in turn on the goal's file (the machine's speed drifts)
+# rounds of project and baseline in turn on the goal's file: the machine's speed drifts, and a round's ratio moves with
+# it (8x to 14x in a quarter of an hour on the same code); the median of nine spreads about a quarter less than that of five
+GOAL_ROUNDS = 9
 # On the goal's file the project runs ten times as often as the baseline, whose run takes about ten times as long:
 # each side's median run then comes from about the same span of time, so that a slow spell of the machine (a
 # few seconds of other work on it) weighs on both alike, not on all the few short runs of one side.
