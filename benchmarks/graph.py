@@ -59,7 +59,8 @@ BIG = "synthetic 50k classes (RDF/XML)"
 HUGE_CLASSES = 100_000
 NEIGHBOURHOODS = 300  # focus requests timed on the 100k-class ontology
 # rounds of project and baseline in turn on the goal's file: the machine's speed drifts, and a round's ratio moves with
-# it (8x to 14x in a quarter of an hour on the same code); the median of nine spreads about a quarter less than that of five
+# it (8x to 14x in a quarter of an hour on the same code); the median of nine spreads about a quarter less than the
+# median of five
 GOAL_ROUNDS = 9
 # On the goal's file the project runs ten times as often as the baseline, whose run takes about ten times as long:
 # each side's median run then comes from about the same span of time, so that a slow spell of the machine (a
