@@ -185,6 +185,65 @@ def _iri(term: str) -> str:
     return f"<{term}>"
 
 
+# An edge's SPARQL pattern is made when it is asked for (only the query builder asks, and for a few edges), from its
+# recipe: a code, then what the pattern is made from; a recipe that does not start with a code is the pattern itself.
+_HIERARCHY: Final = 1  # (code, the source's var, the predicate's qname, the target's var)
+_IMPLICIT: Final = 2  # (code, the class's var): a class with no named superclass
+_OPERATOR: Final = 3  # (code, the owner's var, how the owner reaches it, the operator node's var, its qname)
+_MEMBER: Final = 4  # (code, the operator node's var, its qname, the member's var): a member of its RDF list
+_COMPLEMENT: Final = 5  # (code, the NOT node's var, the member's var)
+# (code, the owner's var, via, the onProperty triple's tail, word, qname, value, the filler's joint, the filler's var)
+_RESTRICTION: Final = 6
+
+
+def _membership(owner_var: str | None, via: str, var: str) -> str:
+    """The SPARQL linking the owner to the blank node var, by how it is reached."""
+    if via == "filler":
+        return ""  # the restriction edge that reached it already names it
+    return f"{owner_var} {_VIA_SPARQL[via]} {var} ."
+
+
+def _pattern(edge_id: str, recipe: tuple) -> tuple[str, ...]:
+    """The SPARQL pattern of the edge edge_id made from its recipe (see _HIERARCHY)."""
+    if not recipe or type(recipe[0]) is not int:
+        return recipe
+    code = recipe[0]
+    if code == _HIERARCHY:
+        return (f"{recipe[1]} {recipe[2]} {recipe[3]} .",)
+    if code == _MEMBER:
+        return (f"{recipe[1]} {recipe[2]}/rdf:rest*/rdf:first {recipe[3]} .",)
+    if code == _COMPLEMENT:
+        return (f"{recipe[1]} owl:complementOf {recipe[2]} .",)
+    if code == _IMPLICIT:
+        var = recipe[1]
+        return (f"FILTER NOT EXISTS {{ {var} rdfs:subClassOf ?super . "
+                f"FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {var}) }}",)
+    if code == _OPERATOR:
+        _, owner_var, via, var, sparql = recipe
+        link = _membership(owner_var, via, var)
+        return (link, f"{var} {sparql} [] .") if link else (f"{var} {sparql} [] .",)
+    _, owner_var, via, on_property, word, qname, value, on_what, target_var = recipe
+    # Reached as the filler of another restriction, the restriction is the owner's own node; else its variable is
+    # named from the edge's id.
+    if via == "filler":
+        rvar = owner_var
+        pattern: tuple[str, ...] = (rvar + on_property,)
+    else:
+        rvar = "?r_" + edge_id[2:10]
+        pattern = (_membership(owner_var, via, rvar), rvar + on_property)
+    if word in _CARDINALITIES:
+        if isinstance(value, _LITERAL):
+            pattern += (f"{rvar} {qname} {value} .",)
+        if on_what:
+            pattern += (f"{rvar} {on_what} {target_var} .",)
+    elif word == "Self":
+        if isinstance(value, _LITERAL):
+            pattern += (f"{rvar} owl:hasSelf {value} .",)
+    else:
+        pattern += (f"{rvar} {qname} {target_var} .",)
+    return pattern
+
+
 # init=False and an __init__ of their own: compiled, it sets the slots directly, where the one dataclasses
 # generates runs as Python (these are made once per node and edge of every graph)
 @dataclass(slots=True, init=False)
@@ -228,12 +287,17 @@ class Edge:
     label: str
     kind: str  # subClassOf, equivalentClass, restriction, operand, implicit, type, subPropertyOf
     via: str | None
-    pattern: tuple[str, ...]
+    recipe: tuple  # its SPARQL pattern, or what that is made from (see _pattern)
 
     def __init__(self, id: str, source: str, target: str, label: str, kind: str, via: str | None = None,
-                 pattern: tuple[str, ...] = ()) -> None:
+                 recipe: tuple = ()) -> None:
         self.id, self.source, self.target, self.label, self.kind = id, source, target, label, kind
-        self.via, self.pattern = via, pattern
+        self.via, self.recipe = via, recipe
+
+    @property
+    def pattern(self) -> tuple[str, ...]:
+        """The SPARQL triple patterns that match the statement this edge draws."""
+        return _pattern(self.id, self.recipe)
 
     def to_vis(self) -> dict:
         kind = self.kind
@@ -751,13 +815,6 @@ class _Builder:
         self._shapes[expr] = shape
         return shape
 
-    @staticmethod
-    def _membership(owner: Node, via: str, var: str) -> str:
-        """The SPARQL linking owner to the blank node var, by how it is reached."""
-        if via == "filler":
-            return ""  # the restriction edge that reached it already names it
-        return f"{owner.var} {_VIA_SPARQL[via]} {var} ."
-
     def operator(self, owner: Node, via: str, expr: str, op: str, members, depth: int) -> None:
         canon = self.render(expr)
         nid = "x:" + _digest(f"{owner.id}\x1f{via}\x1f{canon}")
@@ -769,15 +826,13 @@ class _Builder:
         node = nodes[nid] = Node(nid, label, "expression", "expression", None, f"{op}\n{canon}", var)
         stats = self.g.stats
         stats["expressions"] = stats.get("expressions", 0) + 1
-        link = self._membership(owner, via, var)
         sparql = OPERATOR_SPARQL[op]
-        pattern = (link, f"{var} {sparql} [] .") if link else (f"{var} {sparql} [] .",)
+        recipe = (_OPERATOR, owner.var, via, var, sparql)
         if via == "subClassOf" or via == "equivalentClass":
-            self.edge(owner, node, via, via, via, pattern)
+            self.edge(owner, node, via, via, via, recipe)
         else:
-            self.edge(owner, node, "", "operand", via, pattern)
+            self.edge(owner, node, "", "operand", via, recipe)
         items = [members] if op == "NOT" else self.list_items(members)
-        member_pattern = f"{var} {sparql}/rdf:rest*/rdf:first "
         for item in items:
             if type(item) is str:
                 if item.startswith("_:"):
@@ -787,13 +842,12 @@ class _Builder:
                 else:
                     target = nodes.get(item) or self.class_node(item)
                     if op == "NOT":
-                        pat = (f"{var} owl:complementOf {target.var} .",)
+                        self.edge(node, target, "", "operand", op, (_COMPLEMENT, var, target.var))
                     else:
-                        pat = (f"{member_pattern}{target.var} .",)
-                    self.edge(node, target, "", "operand", op, pat)
+                        self.edge(node, target, "", "operand", op, (_MEMBER, var, sparql, target.var))
             else:
                 target = self.value_node(nid, op, item)
-                self.edge(node, target, "", "operand", op, (f"{member_pattern}{target.var} .",))
+                self.edge(node, target, "", "operand", op, (_MEMBER, var, sparql, target.var))
 
     def individual_node(self, iri: str) -> Node:
         node = self.g.nodes.get(iri)
@@ -859,27 +913,10 @@ class _Builder:
         # the id from what the statement is (its text names its filler and numbers; the property, the predicate and
         # the filler's joint tell apart what the text does not), and the restriction's variable from the id
         eid = self._edge_id((owner.id, label, target.id, "restriction", via, text, prop, pred, on_what))
-        # Reached as the filler of another restriction, this restriction is the owner's own node.
-        if via == "filler":
-            rvar = owner.var
-            assert rvar is not None  # that node is an expression node, and those always have a var
-            pattern: tuple[str, ...] = (rvar + on_property,)
-        else:
-            rvar = "?r_" + eid[2:10]
-            pattern = (self._membership(owner, via, rvar), rvar + on_property)
-        if word in _CARDINALITIES:
-            if isinstance(value, _LITERAL):
-                pattern += (f"{rvar} {qname} {value} .",)
-            if on_what:
-                pattern += (f"{rvar} {on_what} {target.var} .",)
-        elif word == "Self":
-            if isinstance(value, _LITERAL):
-                pattern += (f"{rvar} owl:hasSelf {value} .",)
-        else:
-            pattern += (f"{rvar} {qname} {target.var} .",)
+        recipe = (_RESTRICTION, owner.var, via, on_property, word, qname, value, on_what, target.var)
         stats = self.g.stats
         stats["restrictions"] = stats.get("restrictions", 0) + 1
-        self.edge(owner, target, label, "restriction", via, pattern, eid)
+        self.edge(owner, target, label, "restriction", via, recipe, eid)
 
     def wrapped(self, owner: Node, via: str, expr: str, filler: str, depth: int) -> Node:
         """The node standing for a complex filler: its operator node, or an AND of one restriction."""
@@ -918,15 +955,15 @@ class _Builder:
                 elif op != "ONE OF":
                     target = nodes.get(item) or self.class_node(item)
                     if op == "NOT":
-                        pat = (f"{var} owl:complementOf {target.var} .",)
+                        self.edge(node, target, "", "operand", op, (_COMPLEMENT, var, target.var))
                     else:
-                        pat = (f"{var} {OPERATOR_SPARQL[op]}/rdf:rest*/rdf:first {target.var} .",)
-                    self.edge(node, target, "", "operand", op, pat)
+                        self.edge(node, target, "", "operand", op, (_MEMBER, var, OPERATOR_SPARQL[op], target.var))
 
     def edge(
-        self, source: Node, target: Node, label: str, kind: str, via: str | None, pattern: tuple[str, ...],
+        self, source: Node, target: Node, label: str, kind: str, via: str | None, recipe: tuple,
         eid: str | None = None,
     ) -> None:
+        """Draw an edge, once: recipe is its SPARQL pattern or what that is made from (see _pattern)."""
         sid, tid = source.id, target.id
         if eid is None:
             eid = self._edge_id((sid, label, tid, kind, via or ""))
@@ -934,7 +971,7 @@ class _Builder:
         if eid in edge_ids:
             return  # the same statement twice (two equal restrictions on one class): drawn once
         edge_ids.add(eid)
-        self.g.edges.append(Edge(eid, sid, tid, label, kind, via, pattern))
+        self.g.edges.append(Edge(eid, sid, tid, label, kind, via, recipe))
 
     @staticmethod
     def _edge_id(parts: tuple[str, ...]) -> str:
@@ -972,7 +1009,7 @@ class _Builder:
                     self.attach(owner, relation, o)
                 elif o != s:
                     target = nodes.get(o) or self.class_node(o)
-                    self.edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
+                    self.edge(owner, target, relation, relation, None, (_HIERARCHY, owner.var, sparql, target.var))
                     if subclass:
                         parents[s].append(o)
                         children[o].append(s)
@@ -980,10 +1017,7 @@ class _Builder:
         thing, comments = nodes[THING], self.comments
         for node in classes:
             if node.id not in parents:
-                self.edge(node, thing, "subClassOf", "implicit", None, (
-                    f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . "
-                    f"FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
-                ))
+                self.edge(node, thing, "subClassOf", "implicit", None, (_IMPLICIT, node.var))
                 parents[node.id].append(THING)
                 children[THING].append(node.id)
         for node in classes:
