@@ -399,7 +399,7 @@ def main(argv=None) -> int:
         pairs = [(measure("project", path, repeat * GOAL_PROJECT_TIMES if goal else repeat),
                   measure("baseline", baseline_path or path, repeat))
                  for _ in range(GOAL_ROUNDS if goal else 1)]
-        if name == CDNO_RDF:
+        if goal:
             rounds = pairs
         project, baseline = (_median_round([pair[side] for pair in pairs]) for side in (0, 1))
         results[name] = (project, baseline)

@@ -186,8 +186,8 @@ def _iri(term: str) -> str:
 
 
 # An edge's SPARQL pattern is made when it is asked for (only the query builder asks, and for a few edges), from its
-# recipe: a code, then what the pattern is made from; a recipe that does not start with a code is the pattern itself.
-_HIERARCHY: Final = 1  # (code, the source's var, the predicate's qname, the target's var)
+# recipe: a code, then what the pattern is made from.
+_ONE_TRIPLE: Final = 1  # (code, the source's var, the predicate's qname, the target's var): one triple
 _IMPLICIT: Final = 2  # (code, the class's var): a class with no named superclass
 _OPERATOR: Final = 3  # (code, the owner's var, how the owner reaches it, the operator node's var, its qname)
 _MEMBER: Final = 4  # (code, the operator node's var, its qname, the member's var): a member of its RDF list
@@ -204,11 +204,11 @@ def _membership(owner_var: str | None, via: str, var: str) -> str:
 
 
 def _pattern(edge_id: str, recipe: tuple) -> tuple[str, ...]:
-    """The SPARQL pattern of the edge edge_id made from its recipe (see _HIERARCHY)."""
-    if not recipe or type(recipe[0]) is not int:
-        return recipe
+    """The SPARQL pattern of the edge edge_id made from its recipe (see _ONE_TRIPLE)."""
+    if not recipe:
+        return ()
     code = recipe[0]
-    if code == _HIERARCHY:
+    if code == _ONE_TRIPLE:
         return (f"{recipe[1]} {recipe[2]} {recipe[3]} .",)
     if code == _MEMBER:
         return (f"{recipe[1]} {recipe[2]}/rdf:rest*/rdf:first {recipe[3]} .",)
@@ -287,7 +287,7 @@ class Edge:
     label: str
     kind: str  # subClassOf, equivalentClass, restriction, operand, implicit, type, subPropertyOf
     via: str | None
-    recipe: tuple  # its SPARQL pattern, or what that is made from (see _pattern)
+    recipe: tuple  # what its SPARQL pattern is made from (see _pattern)
 
     def __init__(self, id: str, source: str, target: str, label: str, kind: str, via: str | None = None,
                  recipe: tuple = ()) -> None:
@@ -963,7 +963,7 @@ class _Builder:
         self, source: Node, target: Node, label: str, kind: str, via: str | None, recipe: tuple,
         eid: str | None = None,
     ) -> None:
-        """Draw an edge, once: recipe is its SPARQL pattern or what that is made from (see _pattern)."""
+        """Draw an edge, once: recipe is what its SPARQL pattern is made from (see _pattern)."""
         sid, tid = source.id, target.id
         if eid is None:
             eid = self._edge_id((sid, label, tid, kind, via or ""))
@@ -1009,7 +1009,7 @@ class _Builder:
                     self.attach(owner, relation, o)
                 elif o != s:
                     target = nodes.get(o) or self.class_node(o)
-                    self.edge(owner, target, relation, relation, None, (_HIERARCHY, owner.var, sparql, target.var))
+                    self.edge(owner, target, relation, relation, None, (_ONE_TRIPLE, owner.var, sparql, target.var))
                     if subclass:
                         parents[s].append(o)
                         children[o].append(s)
@@ -1151,8 +1151,8 @@ class _Builder:
             label = self.label(s)
             inds.append(Node(s, label, "individual", "individual", s, self.title(s, label), _iri(s)))
             for c in classes:
-                pattern = (f"{_iri(s)} rdf:type {_iri(c)} .",)
-                ind_edges.append(Edge("e:" + _hash(s, "type", c), s, c, "type", "type", None, pattern))
+                recipe = (_ONE_TRIPLE, _iri(s), "rdf:type", _iri(c))
+                ind_edges.append(Edge("e:" + _hash(s, "type", c), s, c, "type", "type", None, recipe))
         props, prop_edges = [], []
         seen = set()
         for s, types in self.types.items():
@@ -1164,9 +1164,9 @@ class _Builder:
                 seen.add(s)
         for s, o in self.subprops:
             if s in seen and o in seen:
-                pattern = (f"{_iri(s)} rdfs:subPropertyOf {_iri(o)} .",)
+                recipe = (_ONE_TRIPLE, _iri(s), "rdfs:subPropertyOf", _iri(o))
                 eid = "e:" + _hash(s, "subPropertyOf", o)
-                prop_edges.append(Edge(eid, "p:" + s, "p:" + o, "subPropertyOf", "subPropertyOf", None, pattern))
+                prop_edges.append(Edge(eid, "p:" + s, "p:" + o, "subPropertyOf", "subPropertyOf", None, recipe))
         g.extra = {"individuals": (inds, ind_edges), "properties": (props, prop_edges)}
         g.stats["individuals"] = len(inds)
         g.stats["properties"] = len(props)

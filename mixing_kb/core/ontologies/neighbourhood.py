@@ -14,6 +14,8 @@ import pyoxigraph as ox
 from ..errors import RequestError
 from ..namespaces import OWL
 from .graph import (
+    _IMPLICIT,
+    _ONE_TRIPLE,
     CLASS_TYPES,
     EQUIVALENT,
     FIRST,
@@ -208,16 +210,13 @@ class _Part(_Builder):
                         self.attach(self.class_node(s), relation, o)
                 elif isinstance(o, str) and o != s and s in allowed and o in allowed:
                     owner, target = self.class_node(s), self.class_node(o)
-                    self.edge(owner, target, relation, relation, None, (f"{owner.var} {sparql} {target.var} .",))
+                    self.edge(owner, target, relation, relation, None, (_ONE_TRIPLE, owner.var, sparql, target.var))
                     if relation == "subClassOf":
                         g.parents[s].append(o)
                         g.children[o].append(s)
         for iri in implicit:
             node, thing = self.class_node(iri), self.class_node(THING)
-            self.edge(node, thing, "subClassOf", "implicit", None, (
-                f"FILTER NOT EXISTS {{ {node.var} rdfs:subClassOf ?super . "
-                f"FILTER(isIRI(?super) && ?super != owl:Thing && ?super != {node.var}) }}",
-            ))
+            self.edge(node, thing, "subClassOf", "implicit", None, (_IMPLICIT, node.var))
             g.parents[iri].append(THING)
             g.children[THING].append(iri)
         g.stats.setdefault("expressions", 0)
